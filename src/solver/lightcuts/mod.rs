@@ -111,17 +111,20 @@ impl Cut {
     }
 }
 
-/// A child waiting for its shadow ray in the current step.
+/// A node waiting for its shadow ray in the current step (the `i`-th pending node's ray
+/// is the batch's `i`-th). Nodes whose visibility is known when they are queued (inherited
+/// from the parent, or a black estimate) are filed at once and never wait.
 #[derive(Clone, Copy)]
 struct Pending {
     cut: u32,
-    entry: Entry,
-    /// Index into the batch, or `u32::MAX` when the visibility is known.
-    ray: u32,
     /// Its slot in the cut's heap, or `u32::MAX` when it does not enter the heap
-    /// (bound 0: a leaf or a black node). Nodes enter the heap when they are queued (their
-    /// bound is known then); `resolve` fills in their visibility.
+    /// (bound 0: a leaf or a black node). Nodes enter the heap when they are queued, as
+    /// visible; `resolve` blacks out the occluded ones.
     slot: u32,
+    node: u32,
+    tree: u8,
+    /// The unshadowed estimate, added to the cut's total if the ray is unoccluded.
+    estimate: Rgb,
 }
 
 /// Per-worker scratch, reused across tiles.
@@ -300,60 +303,89 @@ impl Target {
 }
 
 impl Lightcuts {
-    /// Queues `entry` (estimate unshadowed) for cut `c`: a shadow ray when its estimate is
-    /// non-zero and its visibility is not inherited.
-    #[inline]
-    fn queue(sc: &mut Scratch, c: u32, mut entry: Entry, shadow: Shadow, slot: u32) {
-        let mut ray = u32::MAX;
-        if entry.estimate.max_element() <= 0.0 {
-            entry.visible = false;
+    /// Files `entry` (estimate unshadowed) into cut `c`: into its heap when its bound is
+    /// positive (taking the slot of the heap's top when `*replace` is set, which it then
+    /// clears), and into the cut's total once its visibility is known — now when it is
+    /// inherited or the estimate is black, after the step's batch otherwise.
+    #[inline(always)]
+    fn queue(sc: &mut Scratch, c: u32, mut entry: Entry, shadow: Shadow, replace: &mut bool) {
+        let ray = if entry.estimate.max_element() <= 0.0 {
             entry.estimate = Rgb::ZERO;
+            entry.visible = false;
+            None
         } else {
             match shadow {
-                Shadow::Inherit(v) => entry.visible = v,
-                Shadow::Trace(target) => match target.ray(&sc.ctxs[c as usize].0) {
-                    Some(r) => {
-                        ray = sc.rays.len() as u32;
-                        sc.rays.push(r);
-                    }
-                    None => entry.visible = true,
-                },
+                Shadow::Inherit(v) => {
+                    entry.visible = v;
+                    None
+                }
+                Shadow::Trace(target) => {
+                    entry.visible = true;
+                    target.ray(&sc.ctxs[c as usize].0)
+                }
+            }
+        };
+        if !entry.visible {
+            entry.estimate = Rgb::ZERO;
+        }
+        let cut = &mut sc.cuts[c as usize];
+        // (A NaN bound stays out of the heap, as a zero one does.)
+        let slot = if entry.bound > 0.0 {
+            if std::mem::take(replace) {
+                cut.heap.replace_top(entry.bound, entry).unwrap_or(u32::MAX)
+            } else {
+                cut.heap.push(entry.bound, entry)
+            }
+        } else {
+            u32::MAX
+        };
+        match ray {
+            Some(r) => {
+                sc.rays.push(r);
+                sc.pending.push(Pending {
+                    cut: c,
+                    slot,
+                    node: entry.node,
+                    tree: entry.tree,
+                    estimate: entry.estimate,
+                });
+            }
+            None => {
+                cut.total += entry.estimate.as_dvec3();
+                if slot == u32::MAX && sc.record {
+                    sc.finished.push((c, entry.tree, entry.node, entry.visible));
+                }
             }
         }
-        sc.pending.push(Pending {
-            cut: c,
-            entry,
-            ray,
-            slot,
-        });
     }
 
-    /// Traces the step's batch and files the pending entries into their cuts.
+    /// Traces the step's batch and files the waiting nodes' visibility into their cuts.
     fn resolve(sc: &mut Scratch, frame: &Frame<'_>, stats: &mut SolverStats) {
         let n = sc.rays.len();
-        if n > 0 {
-            if sc.occluded.len() < n {
-                sc.occluded.resize(n, false);
-            }
-            frame.vis.occluded_batch(&sc.rays, &mut sc.occluded[..n]);
-            stats.shadow_rays += n as u64;
+        if n == 0 {
+            return;
         }
-        for p in sc.pending.drain(..) {
-            let mut e = p.entry;
-            if p.ray != u32::MAX {
-                e.visible = !sc.occluded[p.ray as usize];
-            }
-            if !e.visible {
-                e.estimate = Rgb::ZERO;
-            }
+        if sc.occluded.len() < n {
+            sc.occluded.resize(n, false);
+        }
+        frame.vis.occluded_batch(&sc.rays, &mut sc.occluded[..n]);
+        stats.shadow_rays += n as u64;
+        for (p, &occluded) in sc.pending.iter().zip(&sc.occluded[..n]) {
             let cut = &mut sc.cuts[p.cut as usize];
-            cut.total += e.estimate.as_dvec3();
-            if p.slot != u32::MAX {
-                *cut.heap.entry_mut(p.slot) = e;
-            } else if sc.record {
-                sc.finished.push((p.cut, e.tree, e.node, e.visible));
+            if occluded {
+                if p.slot != u32::MAX {
+                    let e = cut.heap.entry_mut(p.slot);
+                    e.visible = false;
+                    e.estimate = Rgb::ZERO;
+                }
+            } else {
+                cut.total += p.estimate.as_dvec3();
+            }
+            if p.slot == u32::MAX && sc.record {
+                sc.finished.push((p.cut, p.tree, p.node, !occluded));
             }
         }
+        sc.pending.clear();
         sc.rays.clear();
     }
 
@@ -402,14 +434,8 @@ impl Lightcuts {
                         visible: false,
                         estimate: est,
                     };
-                    let cut = &mut sc.cuts[c as usize];
-                    cut.size += 1;
-                    let slot = if e.bound > 0.0 {
-                        cut.heap.push(e.bound, e)
-                    } else {
-                        u32::MAX
-                    };
-                    Self::queue(sc, c, e, target, slot);
+                    sc.cuts[c as usize].size += 1;
+                    Self::queue(sc, c, e, target, &mut false);
                 }
             }
         }
@@ -438,7 +464,7 @@ impl Lightcuts {
                 let parent = &tree.nodes[top.node as usize];
                 // The first child that enters the heap takes the parent's place in it
                 // (one sift instead of a pop and a push).
-                let mut replaced = false;
+                let mut replace = true;
                 for child in [parent.left, parent.right] {
                     let node = &tree.nodes[child as usize];
                     let ctxs = &sc.ctxs[c as usize];
@@ -457,21 +483,9 @@ impl Lightcuts {
                         visible: false,
                         estimate,
                     };
-                    let heap = &mut sc.cuts[c as usize].heap;
-                    // (A NaN bound stays out of the heap, as a zero one does.)
-                    let slot = if e.bound > 0.0 {
-                        if replaced {
-                            heap.push(e.bound, e)
-                        } else {
-                            replaced = true;
-                            heap.replace_top(e.bound, e).unwrap_or(u32::MAX)
-                        }
-                    } else {
-                        u32::MAX
-                    };
-                    Self::queue(sc, c, e, shadow, slot);
+                    Self::queue(sc, c, e, shadow, &mut replace);
                 }
-                if !replaced {
+                if replace {
                     sc.cuts[c as usize].pop();
                 }
             }
