@@ -34,9 +34,9 @@ use rayon::prelude::*;
 /// 21,895 VPLs 1.25% → 1.79%).
 const RADIUS: usize = 8;
 
-/// A node of a light tree, packed to 64 bytes. Leaves have `left == NONE` and
-/// `rep` = the light's index in its kind's array.
-#[repr(C)]
+/// A node of a light tree, packed to 64 bytes and aligned to them, so a node is one cache
+/// line. Leaves have `left == NONE` and `rep` = the light's index in its kind's array.
+#[repr(C, align(64))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightNode {
     pub min: Vec3,

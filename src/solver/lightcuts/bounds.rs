@@ -18,7 +18,7 @@ use crate::gather::GatherPoint;
 use crate::light::tree::LightNode;
 use crate::math::{Frame, Rgb};
 use crate::scene::Medium;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, PI};
 
 /// Relative slack added to every cosine bound against f32 rounding.
@@ -125,6 +125,11 @@ pub struct BoundCtx {
     /// σt of a medium filling all of space (0: no medium, or a box medium, bound 1).
     pub sigma_t_free: f32,
     pub normal_frame: Frame,
+    /// The gather point's position, its normal and the normal's absolute value, as SIMD
+    /// vectors for the box bounds.
+    x: Vec3A,
+    n: Vec3A,
+    n_abs: Vec3A,
     /// Mirror direction of `wo` about the normal, with its frame.
     pub mirror: Option<(Vec3, Frame)>,
 }
@@ -141,6 +146,9 @@ impl BoundCtx {
             volume: gp.is_volume(),
             sigma_t_free: 0.0,
             normal_frame: Frame::from_normal(n),
+            x: gp.position.into(),
+            n: n.into(),
+            n_abs: n.abs().into(),
             mirror,
         }
     }
@@ -181,37 +189,38 @@ fn brdf_bound(b: &BoundCtx, cos_r: impl FnOnce(Vec3, &Frame) -> f32) -> Rgb {
 /// the box into the frame of `a` (the glossy lobe keeps the rotated-box form, which is
 /// tighter when the box is wide in the tangent directions).
 pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp: f32) -> Rgb {
-    let x = b.gp.position;
-    let c = 0.5 * (node.min + node.max) - x;
-    let h = 0.5 * (node.max - node.min);
-    let n = b.normal_frame.n;
+    // SIMD vectors for the box arithmetic; the scalar `min`s below are plain compares
+    // (no NaN can reach them: the early returns keep every operand finite or +∞).
+    let lo = Vec3A::from(node.min);
+    let hi = Vec3A::from(node.max);
+    let c = 0.5 * (lo + hi) - b.x;
+    let h = 0.5 * (hi - lo);
+    let slack_c = SLACK * c.abs().max_element();
     // max n·(y − x) over the box, with slack for rounding (volume points: no cosine).
-    let zx = n.dot(c) + n.abs().dot(h) * (1.0 + SLACK) + SLACK * c.abs().max_element();
+    let zx = b.n.dot(c) + b.n_abs.dot(h) * (1.0 + SLACK) + slack_c;
     if zx <= 0.0 && !b.volume {
         return Rgb::ZERO;
     }
-    let d2 = node.bounds().distance_squared(x);
-    let (sb, cb) = if oriented && node.cone_angle < PI {
-        node.cone_angle.sin_cos()
-    } else {
-        (0.0, 1.0)
-    };
+    let d2 = (lo - b.x).max(b.x - hi).max(Vec3A::ZERO).length_squared();
+    let cone = oriented && node.cone_angle < PI;
     let g = if d2 > 0.0 {
-        let inv_d = d2.sqrt().recip();
+        let d = d2.sqrt();
+        let inv_d = d.recip();
         let cos_x = if b.volume {
             1.0
         } else {
-            (zx * inv_d * (1.0 + SLACK)).min(1.0)
+            below_one(zx * inv_d * (1.0 + SLACK))
         };
-        let cos_l = if oriented && node.cone_angle < PI {
+        let cos_l = if cone {
             // max a·(x − y) over the box, then widened by the cone's half-angle.
-            let a = node.axis;
-            let zl = -a.dot(c) + a.abs().dot(h) * (1.0 + SLACK) + SLACK * c.abs().max_element();
+            let a = Vec3A::from(node.axis);
+            let zl = -a.dot(c) + a.abs().dot(h) * (1.0 + SLACK) + slack_c;
             let cl = if zl > 0.0 {
-                (zl * inv_d * (1.0 + SLACK)).min(1.0)
+                below_one(zl * inv_d * (1.0 + SLACK))
             } else {
                 0.0
             };
+            let (sb, cb) = node.cone_angle.sin_cos();
             widen_cos(cl, cb, sb)
         } else {
             1.0
@@ -219,10 +228,11 @@ pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp
         if cos_l <= 0.0 {
             return Rgb::ZERO;
         }
-        let g = (cos_x * cos_l * inv_d * inv_d).min(clamp);
+        let g = cos_x * cos_l * inv_d * inv_d;
+        let g = if g < clamp { g } else { clamp };
         if b.sigma_t_free > 0.0 {
             // Every segment to the box is at least d_min long, all of it in the medium.
-            g * (-b.sigma_t_free * d2.sqrt() * (1.0 - SLACK)).exp()
+            g * (-b.sigma_t_free * d * (1.0 - SLACK)).exp()
         } else {
             g
         }
@@ -236,8 +246,20 @@ pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp
         // Receiver inside the box, unclamped: no finite bound (the cut must refine).
         return Rgb::splat(f32::INFINITY);
     }
-    let f = brdf_bound(b, |_, fr| cos_bound_box_in(fr, c - h, c + h));
+    let f = brdf_bound(b, |_, fr| {
+        cos_bound_box_in(fr, Vec3::from(c - h), Vec3::from(c + h))
+    });
     node.intensity * f * g
+}
+
+/// `min(v, 1)` for a non-NaN `v`, as one compare.
+#[inline]
+fn below_one(v: f32) -> f32 {
+    if v < 1.0 {
+        v
+    } else {
+        1.0
+    }
 }
 
 /// Bound (RGB) of a directional cluster: `E_C · f_ub · cos_x,ub` over its cone of
