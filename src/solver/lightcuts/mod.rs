@@ -216,33 +216,51 @@ impl Trees<'_> {
 
     /// Unshadowed contribution of a node's representative at the cluster's intensity, and
     /// where its shadow ray goes.
+    ///
+    /// A leaf holds its light itself (its box is the light's position, or direction, and
+    /// its cone axis the light's normal), so leaves are shaded without reading the light
+    /// array.
     #[inline]
     pub(crate) fn shade(&self, ctx: &ShadeCtx, tree: u8, node: &LightNode) -> (Rgb, Target) {
+        let leaf = node.is_leaf();
         match self.trees[tree as usize].kind {
             Kind::Omni => {
-                let rep = &self.omni[node.rep as usize];
+                let position = if leaf {
+                    node.min
+                } else {
+                    self.omni[node.rep as usize].position
+                };
                 let l = OmniVpl {
-                    position: rep.position,
+                    position,
                     intensity: node.intensity,
                 };
-                (ctx.omni(&l), Target::Point(rep.position))
+                (ctx.omni(&l), Target::Point(position))
             }
             Kind::Oriented => {
-                let rep = &self.oriented[node.rep as usize];
+                let (position, normal) = if leaf {
+                    (node.min, node.axis)
+                } else {
+                    let rep = &self.oriented[node.rep as usize];
+                    (rep.position, rep.normal)
+                };
                 let l = OrientedVpl {
-                    position: rep.position,
-                    normal: rep.normal,
+                    position,
+                    normal,
                     intensity: node.intensity,
                 };
-                (ctx.oriented(&l), Target::Point(rep.position))
+                (ctx.oriented(&l), Target::Point(position))
             }
             Kind::Directional => {
-                let rep = &self.directional[node.rep as usize];
+                let direction = if leaf {
+                    node.axis
+                } else {
+                    self.directional[node.rep as usize].direction
+                };
                 let l = DirectionalVpl {
-                    direction: rep.direction,
+                    direction,
                     irradiance: node.intensity,
                 };
-                (ctx.directional(&l), Target::Direction(rep.direction))
+                (ctx.directional(&l), Target::Direction(direction))
             }
         }
     }
