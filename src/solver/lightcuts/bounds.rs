@@ -95,8 +95,20 @@ pub fn emitter_cos_bound(node: &LightNode, x: Vec3) -> f32 {
     }
     // Directions from the lights to x: x − y for y in the box.
     let c = cos_bound_box(node.axis, x - node.max, x - node.min).clamp(0.0, 1.0);
-    let (sb, cb) = node.cone_angle.sin_cos();
+    let (sb, cb) = cone_sin_cos(node.cone_angle);
     widen_cos(c, cb, sb)
+}
+
+/// `(sin β, cos β)` of a cone's half-angle. Below 0.02 rad (the clusters of one flat
+/// surface) it is `(β, 1 − β²/2)`, off by less than `β³/6 < 1.4·10⁻⁶`, well inside the
+/// `2·10⁻⁵` that [`widen_cos`] adds, without a library call.
+#[inline]
+fn cone_sin_cos(beta: f32) -> (f32, f32) {
+    if beta < 0.02 {
+        (beta, 1.0 - 0.5 * beta * beta)
+    } else {
+        beta.sin_cos()
+    }
 }
 
 /// `cos(max(0, θ − β))` from `c = cos θ` (θ in [0, π/2]) and `cos β`, `sin β`, without
@@ -220,7 +232,7 @@ pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp
             } else {
                 0.0
             };
-            let (sb, cb) = node.cone_angle.sin_cos();
+            let (sb, cb) = cone_sin_cos(node.cone_angle);
             widen_cos(cl, cb, sb)
         } else {
             1.0
@@ -275,4 +287,37 @@ pub fn directional_cluster_bound(node: &LightNode, b: &BoundCtx) -> Rgb {
     }
     let f = brdf_bound(b, |r, _| cos_bound_cone(r, -node.axis, node.cone_angle));
     node.intensity * f * cos_x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{cone_sin_cos, widen_cos};
+
+    /// With the small-angle sine and cosine, the widened cosine still bounds the true
+    /// `cos(max(0, θ − β))` (in f64), over half-angles up to the cut-over and the whole
+    /// range of `cos θ`.
+    #[test]
+    fn small_cone_sin_cos_keeps_the_widened_bound() {
+        let mut checks = 0;
+        for i in 0..2000 {
+            let beta = 0.02 * i as f32 / 2000.0;
+            let (sa, ca) = cone_sin_cos(beta);
+            let (se, ce) = beta.sin_cos();
+            assert!((sa - se).abs() < 2e-6 && (ca - ce).abs() < 2e-6, "{beta}");
+            for j in 0..=1000 {
+                let c = j as f32 / 1000.0;
+                let theta = f64::from(c).acos();
+                let truth = (theta - f64::from(beta)).max(0.0).cos();
+                let fast = widen_cos(c, ca, sa);
+                assert!(
+                    f64::from(fast) >= truth,
+                    "beta {beta} cos {c}: {fast} < {truth}"
+                );
+                checks += 1;
+            }
+        }
+        assert!(checks > 2_000_000);
+        // Past the cut-over it is the library's.
+        assert_eq!(cone_sin_cos(0.5), 0.5f32.sin_cos());
+    }
 }
