@@ -84,7 +84,6 @@ struct Cut {
     heap: CutHeap<Entry>,
     total: DVec3,
     size: u32,
-    done: bool,
 }
 
 impl Cut {
@@ -102,7 +101,6 @@ impl Cut {
         self.heap.clear();
         self.total = DVec3::ZERO;
         self.size = 0;
-        self.done = false;
     }
 
     /// Sum of the bounds of the nodes still in the heap (the cut's error bound).
@@ -131,6 +129,13 @@ struct Pending {
 struct Scratch {
     cuts: Vec<Cut>,
     ctxs: Vec<(ShadeCtx, bounds::BoundCtx)>,
+    /// The cuts still refining, in order.
+    live: Vec<u32>,
+    b: Batch,
+}
+
+/// A step's shadow rays and the nodes waiting for them.
+struct Batch {
     pending: Vec<Pending>,
     rays: Vec<Ray>,
     occluded: Vec<bool>,
@@ -147,11 +152,14 @@ impl Scratch {
         Scratch {
             cuts: Vec::new(),
             ctxs: Vec::new(),
-            pending: Vec::new(),
-            rays: Vec::new(),
-            occluded: Vec::new(),
-            record: false,
-            finished: Vec::new(),
+            live: Vec::new(),
+            b: Batch {
+                pending: Vec::new(),
+                rays: Vec::new(),
+                occluded: Vec::new(),
+                record: false,
+                finished: Vec::new(),
+            },
         }
     }
 }
@@ -321,12 +329,21 @@ impl Target {
 }
 
 impl Lightcuts {
-    /// Files `entry` (estimate unshadowed) into cut `c`: into its heap when its bound is
-    /// positive (taking the slot of the heap's top when `*replace` is set, which it then
-    /// clears), and into the cut's total once its visibility is known — now when it is
-    /// inherited or the estimate is black, after the step's batch otherwise.
+    /// Files `entry` (estimate unshadowed) into cut `c` (`cut`, with shading context
+    /// `ctx`): into its heap when its bound is positive (taking the slot of the heap's top
+    /// when `*replace` is set, which it then clears), and into the cut's total once its
+    /// visibility is known — now when it is inherited or the estimate is black, after the
+    /// step's batch (`batch`) otherwise.
     #[inline(always)]
-    fn queue(sc: &mut Scratch, c: u32, mut entry: Entry, shadow: Shadow, replace: &mut bool) {
+    fn queue(
+        batch: &mut Batch,
+        c: u32,
+        cut: &mut Cut,
+        ctx: &ShadeCtx,
+        mut entry: Entry,
+        shadow: Shadow,
+        replace: &mut bool,
+    ) {
         let ray = if entry.estimate.max_element() <= 0.0 {
             entry.estimate = Rgb::ZERO;
             entry.visible = false;
@@ -339,14 +356,13 @@ impl Lightcuts {
                 }
                 Shadow::Trace(target) => {
                     entry.visible = true;
-                    target.ray(&sc.ctxs[c as usize].0)
+                    target.ray(ctx)
                 }
             }
         };
         if !entry.visible {
             entry.estimate = Rgb::ZERO;
         }
-        let cut = &mut sc.cuts[c as usize];
         // (A NaN bound stays out of the heap, as a zero one does.)
         let slot = if entry.bound > 0.0 {
             if std::mem::take(replace) {
@@ -359,8 +375,8 @@ impl Lightcuts {
         };
         match ray {
             Some(r) => {
-                sc.rays.push(r);
-                sc.pending.push(Pending {
+                batch.rays.push(r);
+                batch.pending.push(Pending {
                     cut: c,
                     slot,
                     node: entry.node,
@@ -370,8 +386,10 @@ impl Lightcuts {
             }
             None => {
                 cut.total += entry.estimate.as_dvec3();
-                if slot == u32::MAX && sc.record {
-                    sc.finished.push((c, entry.tree, entry.node, entry.visible));
+                if slot == u32::MAX && batch.record {
+                    batch
+                        .finished
+                        .push((c, entry.tree, entry.node, entry.visible));
                 }
             }
         }
@@ -379,17 +397,18 @@ impl Lightcuts {
 
     /// Traces the step's batch and files the waiting nodes' visibility into their cuts.
     fn resolve(sc: &mut Scratch, frame: &Frame<'_>, stats: &mut SolverStats) {
-        let n = sc.rays.len();
+        let Scratch { cuts, b, .. } = sc;
+        let n = b.rays.len();
         if n == 0 {
             return;
         }
-        if sc.occluded.len() < n {
-            sc.occluded.resize(n, false);
+        if b.occluded.len() < n {
+            b.occluded.resize(n, false);
         }
-        frame.vis.occluded_batch(&sc.rays, &mut sc.occluded[..n]);
+        frame.vis.occluded_batch(&b.rays, &mut b.occluded[..n]);
         stats.shadow_rays += n as u64;
-        for (p, &occluded) in sc.pending.iter().zip(&sc.occluded[..n]) {
-            let cut = &mut sc.cuts[p.cut as usize];
+        for (p, &occluded) in b.pending.iter().zip(&b.occluded[..n]) {
+            let cut = &mut cuts[p.cut as usize];
             if occluded {
                 if p.slot != u32::MAX {
                     let e = cut.heap.entry_mut(p.slot);
@@ -399,12 +418,12 @@ impl Lightcuts {
             } else {
                 cut.total += p.estimate.as_dvec3();
             }
-            if p.slot == u32::MAX && sc.record {
-                sc.finished.push((p.cut, p.tree, p.node, !occluded));
+            if p.slot == u32::MAX && b.record {
+                b.finished.push((p.cut, p.tree, p.node, !occluded));
             }
         }
-        sc.pending.clear();
-        sc.rays.clear();
+        b.pending.clear();
+        b.rays.clear();
     }
 
     /// Renders one tile's gather points; returns their radiance (weighted) and cut sizes.
@@ -432,52 +451,58 @@ impl Lightcuts {
                 heap: CutHeap::new(),
                 total: DVec3::ZERO,
                 size: 0,
-                done: false,
             });
         }
         for cut in sc.cuts.iter_mut().take(points.len()) {
             cut.clear();
         }
         // Step 0: the roots.
-        for c in 0..points.len() as u32 {
-            for (t, tree) in trees.trees.iter().enumerate() {
-                if let Some(root) = tree.root {
-                    let node = &tree.nodes[root as usize];
-                    let (est, bound, target) = trees.eval(&sc.ctxs[c as usize], t as u8, node);
-                    let target = Shadow::Trace(target);
-                    let e = Entry {
-                        bound,
-                        node: root,
-                        tree: t as u8,
-                        visible: false,
-                        estimate: est,
-                    };
-                    sc.cuts[c as usize].size += 1;
-                    Self::queue(sc, c, e, target, &mut false);
+        {
+            let Scratch { cuts, ctxs, b, .. } = &mut *sc;
+            for (c, (cut, ctx)) in cuts.iter_mut().zip(ctxs.iter()).enumerate() {
+                for (t, tree) in trees.trees.iter().enumerate() {
+                    if let Some(root) = tree.root {
+                        let node = &tree.nodes[root as usize];
+                        let (est, bound, target) = trees.eval(ctx, t as u8, node);
+                        let e = Entry {
+                            bound,
+                            node: root,
+                            tree: t as u8,
+                            visible: false,
+                            estimate: est,
+                        };
+                        cut.size += 1;
+                        let shadow = Shadow::Trace(target);
+                        Self::queue(b, c as u32, cut, &ctx.0, e, shadow, &mut false);
+                    }
                 }
             }
         }
         Self::resolve(sc, frame, stats);
-        // Lockstep refinement.
-        loop {
-            let mut active = 0;
-            for c in 0..points.len() as u32 {
-                let cut = &mut sc.cuts[c as usize];
-                if cut.done {
-                    continue;
-                }
+        sc.live.clear();
+        sc.live.extend(0..points.len() as u32);
+        // Lockstep refinement: each live cut refines its top node, then the step's rays
+        // are traced in one batch.
+        while !sc.live.is_empty() {
+            let Scratch {
+                cuts,
+                ctxs,
+                live,
+                b,
+                ..
+            } = &mut *sc;
+            live.retain(|&c| {
+                let cut = &mut cuts[c as usize];
+                let ctxs = &ctxs[c as usize];
                 let limit = threshold * magnitude(cut.total.as_vec3()).max(0.0);
                 let Some(top) = cut.peek() else {
-                    cut.done = true;
-                    continue;
+                    return false;
                 };
                 if top.bound <= limit || cut.size >= max_cut {
-                    cut.done = true;
-                    continue;
+                    return false;
                 }
                 cut.total -= top.estimate.as_dvec3();
                 cut.size += 1;
-                active += 1;
                 let tree = trees.trees[top.tree as usize];
                 let parent = &tree.nodes[top.node as usize];
                 // The first child that enters the heap takes the parent's place in it
@@ -485,7 +510,6 @@ impl Lightcuts {
                 let mut replace = true;
                 for child in [parent.left, parent.right] {
                     let node = &tree.nodes[child as usize];
-                    let ctxs = &sc.ctxs[c as usize];
                     let (estimate, bound, shadow) = if node.rep == parent.rep {
                         let est = rescaled(top.estimate, node.intensity, parent.intensity);
                         let bound = trees.bound(ctxs, top.tree, node);
@@ -501,15 +525,13 @@ impl Lightcuts {
                         visible: false,
                         estimate,
                     };
-                    Self::queue(sc, c, e, shadow, &mut replace);
+                    Self::queue(b, c, cut, &ctxs.0, e, shadow, &mut replace);
                 }
                 if replace {
-                    sc.cuts[c as usize].pop();
+                    cut.pop();
                 }
-            }
-            if active == 0 {
-                break;
-            }
+                true
+            });
             Self::resolve(sc, frame, stats);
         }
         stats.light_evals += sc

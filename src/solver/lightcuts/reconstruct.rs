@@ -315,13 +315,13 @@ fn sample_cuts(
     let parts: Vec<(Vec<Sample>, u64)> = gps
         .par_chunks(256)
         .map_init(Scratch::new, |sc, chunk| {
-            sc.record = true;
-            sc.finished.clear();
+            sc.b.record = true;
+            sc.b.finished.clear();
             let pts: Vec<(usize, GatherPoint)> = chunk.iter().map(|g| (0, *g)).collect();
             let mut st = SolverStats::default();
             lc.tile(frame, trees, &pts, sc, &mut st);
             let mut per: Vec<Vec<(u8, u32, bool)>> = vec![Vec::new(); chunk.len()];
-            for &(c, t, n, v) in &sc.finished {
+            for &(c, t, n, v) in &sc.b.finished {
                 per[c as usize].push((t, n, v));
             }
             for (c, cut) in sc.cuts.iter().take(chunk.len()).enumerate() {
@@ -365,8 +365,8 @@ fn sample_cuts(
                     nodes,
                 });
             }
-            sc.record = false;
-            sc.finished.clear();
+            sc.b.record = false;
+            sc.b.finished.clear();
             (out, st.shadow_rays)
         })
         .collect();
