@@ -115,10 +115,15 @@ fn cone_sin_cos(beta: f32) -> (f32, f32) {
 /// inverse trigonometry: `cos(θ−β) = cosθ·cosβ + sinθ·sinβ`; 0 past a right angle.
 #[inline]
 fn widen_cos(c: f32, cb: f32, sb: f32) -> f32 {
+    widen_cos_sc(c, (1.0 - c * c).max(0.0).sqrt(), cb, sb)
+}
+
+/// [`widen_cos`] with `s = sin θ` given.
+#[inline]
+fn widen_cos_sc(c: f32, s: f32, cb: f32, sb: f32) -> f32 {
     if c >= cb {
         return 1.0;
     }
-    let s = (1.0 - c * c).max(0.0).sqrt();
     let v = c * cb + s * sb;
     if v <= -SLACK {
         0.0
@@ -216,31 +221,36 @@ pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp
     let d2 = (lo - b.x).max(b.x - hi).max(Vec3A::ZERO).length_squared();
     let cone = oriented && node.cone_angle < PI;
     let g = if d2 > 0.0 {
+        // 1/d and 1/d² from a square root and a division that run side by side (the
+        // bound is a chain of latencies more than of instructions).
         let d = d2.sqrt();
-        let inv_d = d.recip();
+        let inv_d2 = d2.recip();
+        let inv_d = d * inv_d2;
         let cos_x = if b.volume {
             1.0
         } else {
             below_one(zx * inv_d * (1.0 + SLACK))
         };
         let cos_l = if cone {
-            // max a·(x − y) over the box, then widened by the cone's half-angle.
+            // max a·(x − y) over the box, then widened by the cone's half-angle. The sine
+            // is √(d² − z²)/d, whose root does not wait for the cosine.
             let a = Vec3A::from(node.axis);
             let zl = -a.dot(c) + a.abs().dot(h) * (1.0 + SLACK) + slack_c;
-            let cl = if zl > 0.0 {
-                below_one(zl * inv_d * (1.0 + SLACK))
-            } else {
-                0.0
-            };
             let (sb, cb) = cone_sin_cos(node.cone_angle);
-            widen_cos(cl, cb, sb)
+            if zl > 0.0 {
+                let zs = zl * (1.0 + SLACK);
+                let sl = below_one((d2 - zs * zs).max(0.0).sqrt() * inv_d);
+                widen_cos_sc(below_one(zs * inv_d), sl, cb, sb)
+            } else {
+                widen_cos_sc(0.0, 1.0, cb, sb)
+            }
         } else {
             1.0
         };
         if cos_l <= 0.0 {
             return Rgb::ZERO;
         }
-        let g = cos_x * cos_l * inv_d * inv_d;
+        let g = cos_x * cos_l * inv_d2;
         let g = if g < clamp { g } else { clamp };
         if b.sigma_t_free > 0.0 {
             // Every segment to the box is at least d_min long, all of it in the medium.
