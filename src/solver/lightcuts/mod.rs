@@ -291,14 +291,14 @@ impl Trees<'_> {
 /// (shadowed) estimate rescaled channel by channel to the child's intensity. The
 /// representative's BRDF, geometric term, clamp and transmittance do not depend on the
 /// intensity, so this equals evaluating the child, without touching the light again.
+///
+/// The three channels share one SIMD division (`e · (c / p)` per lane, 0 where the
+/// parent's channel is not positive), the same arithmetic as channel by channel.
 #[inline]
 fn rescaled(parent_estimate: Rgb, child: Rgb, parent: Rgb) -> Rgb {
-    let r = |e: f32, c: f32, p: f32| if p > 0.0 { e * (c / p) } else { 0.0 };
-    Rgb::new(
-        r(parent_estimate.x, child.x, parent.x),
-        r(parent_estimate.y, child.y, parent.y),
-        r(parent_estimate.z, child.z, parent.z),
-    )
+    let p = glam::Vec3A::from(parent);
+    let r = glam::Vec3A::from(parent_estimate) * (glam::Vec3A::from(child) / p);
+    glam::Vec3A::select(p.cmpgt(glam::Vec3A::ZERO), r, glam::Vec3A::ZERO).into()
 }
 
 /// How a queued node learns its visibility.
