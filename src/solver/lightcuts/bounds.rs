@@ -206,8 +206,9 @@ fn brdf_bound(b: &BoundCtx, cos_r: impl FnOnce(Vec3, &Frame) -> f32) -> Rgb {
 /// the box into the frame of `a` (the glossy lobe keeps the rotated-box form, which is
 /// tighter when the box is wide in the tangent directions).
 pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp: f32) -> Rgb {
-    // SIMD vectors for the box arithmetic; the scalar `min`s below are plain compares
-    // (no NaN can reach them: the early returns keep every operand finite or +∞).
+    // SIMD vectors for the box arithmetic. The scalar minima below are plain compares;
+    // they agree with `f32::min` even for a NaN operand, since the other one (1 or the
+    // clamp) never is.
     let lo = Vec3A::from(node.min);
     let hi = Vec3A::from(node.max);
     let c = 0.5 * (lo + hi) - b.x;
@@ -274,7 +275,7 @@ pub fn point_cluster_bound(node: &LightNode, b: &BoundCtx, oriented: bool, clamp
     node.intensity * f * g
 }
 
-/// `min(v, 1)` for a non-NaN `v`, as one compare.
+/// `min(v, 1)` as one compare (1 for a NaN `v`, as `f32::min` gives).
 #[inline]
 fn below_one(v: f32) -> f32 {
     if v < 1.0 {
