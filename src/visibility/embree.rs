@@ -386,19 +386,10 @@ macro_rules! packet_occluded {
 packet_occluded!(occluded_packet8, 8, sys::RTCRay8, sys::rtcOccluded8);
 packet_occluded!(occluded_packet16, 16, sys::RTCRay16, sys::rtcOccluded16);
 
-/// [`Ray::is_valid`] plus Embree's own bound on coordinates (`FLT_LARGE`). The bound
-/// also rejects NaN and infinite coordinates (they fail `<=`), and a NaN `tfar` fails
-/// `tnear <= tfar`, so the finiteness tests of [`Ray::is_valid`] are not repeated.
+/// [`Ray::is_valid`] within Embree's own bound on coordinates (`FLT_LARGE`).
 #[inline]
 fn embree_valid(r: &Ray) -> bool {
-    let small =
-        |v: glam::Vec3| v.x.abs() <= FLT_LARGE && v.y.abs() <= FLT_LARGE && v.z.abs() <= FLT_LARGE;
-    small(r.origin)
-        && small(r.dir)
-        && r.dir != glam::Vec3::ZERO
-        && r.tnear >= 0.0
-        && r.tnear <= r.tfar
-        && (0.0..=1.0).contains(&r.time)
+    r.is_valid_within(FLT_LARGE)
 }
 
 #[inline]

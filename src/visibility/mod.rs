@@ -74,11 +74,20 @@ impl Ray {
     /// True when the ray is well formed (see the type's contract).
     #[inline]
     pub fn is_valid(&self) -> bool {
-        self.origin.is_finite()
-            && self.dir.is_finite()
+        self.is_valid_within(f32::MAX)
+    }
+
+    /// [`Self::is_valid`] with every origin and direction coordinate at most `limit` in
+    /// magnitude (a backend's own range; `f32::MAX` is plain finiteness). One test covers
+    /// several rules: `|x| <= limit` fails for NaN and ±∞, `tnear >= 0` for a NaN `tnear`,
+    /// and `tnear <= tfar` then for a NaN `tfar`.
+    #[inline]
+    pub fn is_valid_within(&self, limit: f32) -> bool {
+        let within = |v: Vec3| v.x.abs() <= limit && v.y.abs() <= limit && v.z.abs() <= limit;
+        within(self.origin)
+            && within(self.dir)
             && self.dir != Vec3::ZERO
             && self.tnear >= 0.0
-            && !self.tfar.is_nan()
             && self.tnear <= self.tfar
             && (0.0..=1.0).contains(&self.time)
     }

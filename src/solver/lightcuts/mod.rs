@@ -345,7 +345,6 @@ impl Lightcuts {
         replace: &mut bool,
     ) {
         let ray = if entry.estimate.max_element() <= 0.0 {
-            entry.estimate = Rgb::ZERO;
             entry.visible = false;
             None
         } else {
