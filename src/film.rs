@@ -12,10 +12,10 @@
 pub mod metrics;
 pub mod ssim;
 
+use crate::output::{Kind, Outputs, WriteError};
 use std::collections::HashSet;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use exr::meta::attribute::{AttributeValue, Chromaticities, Text};
 use exr::meta::header::standard_names;
@@ -140,6 +140,11 @@ pub enum FilmError {
     },
     #[error("{}: {reason}", path.display())]
     Invalid { path: PathBuf, reason: String },
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: crate::output::WriteError,
+    },
 }
 
 impl FilmError {
@@ -159,8 +164,25 @@ impl FilmError {
     }
 }
 
-/// Checks a film's shape before it is written to `path`.
+/// Checks a film's shape and values before it is written to `path`.
 fn check_film(path: &Path, film: &Film) -> Result<(), FilmError> {
+    check_film_shape(path, film)?;
+    // The last guard: a NaN or infinite pixel is a defect upstream, never an image.
+    let bad = film.count_nonfinite();
+    if bad > 0 {
+        return Err(FilmError::invalid(
+            path,
+            format!(
+                "{bad} of {} pixels are NaN or infinite; refusing to write them",
+                film.pixels.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that a film has pixels and as many as its size says.
+fn check_film_shape(path: &Path, film: &Film) -> Result<(), FilmError> {
     film.check_shape()
         .map_err(|reason| FilmError::invalid(path, reason))?;
     if film.width == 0 || film.height == 0 {
@@ -191,8 +213,13 @@ const REC709: Chromaticities = Chromaticities {
 /// instead of writing a header that standard readers would misparse. Names over 31 bytes set
 /// the file's "long names" flag, which OpenEXR 1.x readers refuse; prefer short names.
 ///
-/// The file is replaced atomically ([`write_atomic`]).
-pub fn write_exr(path: &Path, film: &Film, metadata: &[(String, String)]) -> Result<(), FilmError> {
+/// Staged in `out` (see [`crate::output`]); a film holding NaN or Inf is refused.
+pub fn stage_exr(
+    out: &mut Outputs,
+    path: &Path,
+    film: &Film,
+    metadata: &[(String, String)],
+) -> Result<(), FilmError> {
     check_film(path, film)?;
 
     let mut attributes = LayerAttributes {
@@ -238,12 +265,17 @@ pub fn write_exr(path: &Path, film: &Film, metadata: &[(String, String)]) -> Res
     let mut image = Image::from_layer(layer);
     image.attributes.chromaticities = Some(REC709);
 
-    write_atomic(path, |tmp| {
-        image.write().to_file(tmp).map_err(|source| FilmError::Exr {
-            path: path.to_path_buf(),
-            source,
-        })
+    out.stage(path, |w| {
+        image.write().to_buffered(w).map_err(WriteError::from)
     })
+}
+
+/// [`stage_exr`] as a run of its own: one output, committed at once.
+pub fn write_exr(path: &Path, film: &Film, metadata: &[(String, String)]) -> Result<(), FilmError> {
+    let mut out = Outputs::new();
+    out.declare(path, Kind::Exr)?;
+    stage_exr(&mut out, path, film, metadata)?;
+    out.commit()
 }
 
 /// `Text` holding the UTF-8 bytes of `s`. `Text::from(&str)` would panic on characters above
@@ -360,8 +392,13 @@ pub fn read_exr_metadata(path: &Path) -> Result<Vec<(String, String)>, FilmError
 
 /// Writes `film` as an 8-bit sRGB PNG (RGB, no alpha): each channel is multiplied by
 /// `2^exposure`, clamped to [0, 1] (NaN becomes 0), encoded with the sRGB OETF
-/// ([`linear_to_srgb`]) and rounded to the nearest 8-bit code. Replaced atomically.
-pub fn write_png(path: &Path, film: &Film, exposure: f32) -> Result<(), FilmError> {
+/// ([`linear_to_srgb`]) and rounded to the nearest 8-bit code. Staged in `out`.
+pub fn stage_png(
+    out: &mut Outputs,
+    path: &Path,
+    film: &Film,
+    exposure: f32,
+) -> Result<(), FilmError> {
     check_film(path, film)?;
     let scale = exposure.exp2();
     let bytes = film
@@ -370,11 +407,20 @@ pub fn write_png(path: &Path, film: &Film, exposure: f32) -> Result<(), FilmErro
         .flat_map(|p| (*p * scale).to_array())
         .map(|v| quantize(linear_to_srgb(v)))
         .collect();
-    write_rgb8_png(path, film.width, film.height, bytes)
+    stage_rgb8_png(out, path, film.width, film.height, bytes)
 }
 
-/// Writes `rgb` (3 bytes per pixel, row-major, top row first) as a PNG, atomically.
-pub fn write_rgb8_png(
+/// [`stage_png`] as a run of its own: one output, committed at once.
+pub fn write_png(path: &Path, film: &Film, exposure: f32) -> Result<(), FilmError> {
+    let mut out = Outputs::new();
+    out.declare(path, Kind::Png)?;
+    stage_png(&mut out, path, film, exposure)?;
+    out.commit()
+}
+
+/// Stages `rgb` (3 bytes per pixel, row-major, top row first) as a PNG in `out`.
+pub fn stage_rgb8_png(
+    out: &mut Outputs,
     path: &Path,
     width: usize,
     height: usize,
@@ -385,103 +431,15 @@ pub fn write_rgb8_png(
     let h = u32::try_from(height).map_err(|_| too_big())?;
     let img = image::RgbImage::from_raw(w, h, rgb)
         .ok_or_else(|| FilmError::invalid(path, "pixel buffer does not match image size"))?;
-    write_atomic(path, |tmp| {
-        // The format is explicit: the temporary file's name has no `.png` extension to guess from.
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|source| FilmError::Png {
-                path: path.to_path_buf(),
-                source,
-            })
+    out.stage(path, |w| {
+        img.write_to(w, image::ImageFormat::Png)
+            .map_err(WriteError::from)
     })
 }
 
 /// Encoded value in [0, 1] → nearest 8-bit code.
 fn quantize(v: f32) -> u8 {
     (v.clamp(0.0, 1.0) * 255.0).round() as u8
-}
-
-/// Distinguishes temporary files of concurrent writes from one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Removes the temporary file unless disarmed; covers early returns and panics alike.
-struct TempGuard<'a> {
-    path: &'a Path,
-    armed: bool,
-}
-
-impl Drop for TempGuard<'_> {
-    fn drop(&mut self) {
-        if self.armed {
-            // Best effort: the writer may have failed before creating the file.
-            let _ = fs::remove_file(self.path);
-        }
-    }
-}
-
-/// Replaces `path` atomically: calls `write` with a temporary path in the same directory
-/// (`.NAME.tmp-PID-N`), flushes that file to disk and renames it onto `path`. If `write`
-/// fails (or panics), or the rename fails, the temporary file is removed and whatever was at
-/// `path` before is untouched, so no reader ever sees a partial file. The rename is atomic on
-/// POSIX file systems; on Windows it replaces an existing file too.
-/// Checks, before any long work, that `path` can be written later: its directory exists
-/// (created when missing, as [`write_atomic`] would) and accepts a new file, and `path`
-/// is not a directory. Leaves nothing behind.
-pub fn check_writable(path: &Path) -> Result<(), FilmError> {
-    if path.is_dir() {
-        return Err(FilmError::invalid(path, "output path is a directory"));
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if dir.exists() && !dir.is_dir() {
-        return Err(FilmError::invalid(
-            dir,
-            "output directory is not a directory",
-        ));
-    }
-    if !dir.is_dir() {
-        fs::create_dir_all(dir).map_err(|e| FilmError::io(dir, "create output directory", e))?;
-    }
-    let probe = dir.join(format!(".manylight-probe-{}", std::process::id()));
-    fs::File::create(&probe).map_err(|e| FilmError::io(dir, "write in output directory", e))?;
-    let _ = fs::remove_file(&probe);
-    Ok(())
-}
-
-pub fn write_atomic(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), FilmError>,
-) -> Result<(), FilmError> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| FilmError::invalid(path, "output path has no file name"))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    // Create a missing output directory (as `--out out/x.exr` on a fresh checkout needs).
-    if !dir.is_dir() {
-        fs::create_dir_all(dir).map_err(|e| FilmError::io(dir, "create output directory", e))?;
-    }
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut temp_name = std::ffi::OsString::from(".");
-    temp_name.push(name);
-    temp_name.push(format!(".tmp-{}-{n}", std::process::id()));
-    let tmp = dir.join(temp_name);
-
-    let mut guard = TempGuard {
-        path: &tmp,
-        armed: true,
-    };
-    write(&tmp)?;
-    // Flush to disk before the rename, so a crash cannot leave a renamed but empty file.
-    fs::File::open(&tmp)
-        .and_then(|f| f.sync_all())
-        .map_err(|e| FilmError::io(&tmp, "flush temporary file", e))?;
-    fs::rename(&tmp, path).map_err(|e| FilmError::io(path, "rename temporary file onto", e))?;
-    guard.armed = false;
-    Ok(())
 }
 
 /// sRGB-encoded 8-bit value → linear value in [0, 1] (the IEC 61966-2-1 EOTF, exact inverse of
@@ -526,8 +484,9 @@ mod tests;
 /// Writes a false-colour PNG of a per-pixel scalar (e.g. Lightcuts' cut size): `v / max`
 /// through the same black → blue → green → yellow → red map as error images, on a
 /// logarithmic scale from 1 to `max` (`log(1+v)/log(1+max)`), so small and large cuts both
-/// read. Replaced atomically.
-pub fn write_scalar_png(
+/// read. Staged in `out`.
+pub fn stage_scalar_png(
+    out: &mut Outputs,
     path: &Path,
     width: usize,
     height: usize,
@@ -542,5 +501,5 @@ pub fn write_scalar_png(
         .iter()
         .flat_map(|&v| metrics::error_colour(f64::from(v.max(0.0)).ln_1p() / denom))
         .collect();
-    write_rgb8_png(path, width, height, rgb)
+    stage_rgb8_png(out, path, width, height, rgb)
 }

@@ -67,6 +67,7 @@ pub mod gather;
 pub mod light;
 pub mod math;
 pub mod memory;
+pub mod output;
 pub mod plot;
 pub mod pool;
 pub mod prep;

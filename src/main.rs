@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use manylight::cli::{BackendArg, Cli, Command, RenderArgs, SweepArgs};
 use manylight::error::{Error, Result};
 use manylight::film::{self, metrics};
+use manylight::output::{self, Kind, Outputs};
 use manylight::render::{self, RenderConfig};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::importance_cache::IcSettings;
@@ -18,13 +19,16 @@ use manylight::solver::{SolverKind, SolverSettings};
 use manylight::visibility::{self, BackendKind};
 use serde_json::json;
 use std::io::IsTerminal;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Upper limit of the matrix methods' counts (rows, columns, slices, neighbours).
 const MAX_MATRIX_DIM: usize = 1 << 20;
 
 fn main() -> ExitCode {
+    if let Err(e) = output::install_signal_cleanup("manylight") {
+        eprintln!("manylight: warning: cannot watch for signals: {e}");
+    }
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
         if let Err(e) = manylight::pool::init(n) {
@@ -312,19 +316,26 @@ fn run_render(a: &RenderArgs) -> Result<()> {
         load_prep: a.load_prep.clone(),
         region,
     };
-    // Every output must be writable before the render starts, not after it.
+    // Every output is checked against every input and every other output before the
+    // render starts, and all of them are committed together at the end.
     let png_path = a
         .png
         .as_ref()
         .map(|p| p.clone().unwrap_or_else(|| a.out.with_extension("png")));
-    for p in std::iter::once(&a.out)
-        .chain(png_path.as_ref())
-        .chain(lc.cut_image.as_ref())
-        .chain(lc.bound_image.as_ref())
-        .chain(a.save_vpls.as_ref())
-        .chain(a.stats.as_ref())
-    {
-        film::check_writable(p)?;
+    let mut files = Outputs::new();
+    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.inputs(a.load_vpls.iter().chain(&a.load_prep).map(PathBuf::as_path))?;
+    files.declare(&a.out, Kind::Exr)?;
+    for (p, kind) in [
+        (png_path.as_ref(), Kind::Png),
+        (lc.cut_image.as_ref(), Kind::Png),
+        (lc.bound_image.as_ref(), Kind::Exr),
+        (a.save_vpls.as_ref(), Kind::Vpl),
+        (stats_file(&a.stats), Kind::Json),
+    ] {
+        if let Some(p) = p {
+            files.declare(p, kind)?;
+        }
     }
     let pb = progress_bar((scene.camera.width * scene.camera.height) as u64, a.quiet);
     pb.set_message(format!("{} on {}", a.method, backend));
@@ -389,9 +400,9 @@ fn run_render(a: &RenderArgs) -> Result<()> {
             (scene.camera.width, scene.camera.height),
         ));
     }
-    film::write_exr(&a.out, &out.film, &meta)?;
+    film::stage_exr(&mut files, &a.out, &out.film, &meta)?;
     if let Some(path) = &png_path {
-        film::write_png(path, &out.film, a.exposure)?;
+        film::stage_png(&mut files, path, &out.film, a.exposure)?;
     }
     for (name, values) in &out.solver.images {
         let (w, h) = (out.film.width, out.film.height);
@@ -402,7 +413,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
                         SolverKind::Mdlc => cfg.settings.mdlc.max_cut,
                         _ => cfg.settings.lightcuts.max_cut,
                     };
-                    film::write_scalar_png(p, w, h, values, scale as f32)?;
+                    film::stage_scalar_png(&mut files, p, w, h, values, scale as f32)?;
                 }
             }
             "error_bound" => {
@@ -413,16 +424,17 @@ fn run_render(a: &RenderArgs) -> Result<()> {
                         values.iter().map(|&v| glam::Vec3::splat(v)).collect(),
                     )
                     .ok_or_else(|| Error::Usage("internal: bound image size".into()))?;
-                    film::write_exr(p, &f, &meta)?;
+                    film::stage_exr(&mut files, p, &f, &meta)?;
                 }
             }
             _ => {}
         }
     }
     if let Some(p) = &a.save_vpls {
-        manylight::light::io::save(p, l)?;
+        manylight::light::io::stage(&mut files, p, l)?;
     }
-    if let Some(p) = &a.stats {
+    let mut stats_text = None;
+    if a.stats.is_some() {
         let mut stats = json!({
             "method": a.method.name(),
             "backend": out.backend,
@@ -476,7 +488,16 @@ fn run_render(a: &RenderArgs) -> Result<()> {
                 obj.insert(k.clone(), v.clone());
             }
         }
-        write_json(p, &stats)?;
+        stats_text = Some(serde_json::to_string_pretty(&stats).unwrap_or_default());
+    }
+    if let (Some(text), Some(p)) = (&stats_text, stats_file(&a.stats)) {
+        files.stage(p, |w| {
+            std::io::Write::write_all(w, text.as_bytes()).map_err(Into::into)
+        })?;
+    }
+    files.commit()?;
+    if let (Some(text), None) = (&stats_text, stats_file(&a.stats)) {
+        println!("{text}");
     }
     if !a.quiet {
         eprintln!(
@@ -509,14 +530,17 @@ fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
     let backend = backend_kind(a.backend, a.quiet)?;
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
-    film::check_writable(&a.out)?;
+    let mut files = Outputs::new();
+    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.declare(&a.out, Kind::Prep)?;
     let t = std::time::Instant::now();
     let vis = render::build_backend(&scene, backend)?;
     let (lights, generate) = render::lights_for(&scene, vis.as_ref(), None)?;
     let trees = a
         .light_tree
         .then(|| manylight::prep::build_trees(&scene, &lights));
-    manylight::prep::save(&a.out, &scene, &lights, trees.as_ref())?;
+    manylight::prep::stage(&mut files, &a.out, &scene, &lights, trees.as_ref())?;
+    files.commit()?;
     if !a.quiet {
         eprintln!(
             "manylight: prepared {} VPLs{} in {:.2} s ({:.2} s generating) | scene hash {:016x} | {}",
@@ -531,16 +555,19 @@ fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_merge(parts: &[std::path::PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
-    film::check_writable(out)?;
+fn run_merge(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
+    let mut files = Outputs::new();
+    files.inputs(parts.iter().map(PathBuf::as_path))?;
+    files.declare(out, Kind::Exr)?;
     if let Some(p) = png {
-        film::check_writable(p)?;
+        files.declare(p, Kind::Png)?;
     }
     let (merged, meta) = manylight::tile::merge(parts)?;
-    film::write_exr(out, &merged, &meta)?;
+    film::stage_exr(&mut files, out, &merged, &meta)?;
     if let Some(p) = png {
-        film::write_png(p, &merged, 0.0)?;
+        film::stage_png(&mut files, p, &merged, 0.0)?;
     }
+    files.commit()?;
     Ok(())
 }
 
@@ -649,6 +676,24 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
     let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut files = Outputs::new();
+    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.inputs(a.reference.iter().chain(&a.load_vpls).map(PathBuf::as_path))?;
+    let (csv, png) = (a.out.join("results.csv"), a.out.join("error_vs_time.png"));
+    files.declare(&csv, Kind::Csv)?;
+    files.declare(&png, Kind::Png)?;
+    let reference_out = a.out.join("reference.exr");
+    if a.reference.is_none() {
+        files.declare(&reference_out, Kind::Exr)?;
+    }
+    if a.images {
+        for r in &runs {
+            files.declare(
+                &manylight::sweep::image_path(&a.out, r.method, r.value),
+                Kind::Exr,
+            )?;
+        }
+    }
     let reference = match &a.reference {
         None => None,
         Some(p) => {
@@ -710,9 +755,9 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         &pb,
         |r, f| {
             if a.images {
-                let name = format!("{}_{}.exr", r.method, r.value_text());
-                film::write_exr(
-                    &a.out.join(name),
+                film::stage_exr(
+                    &mut files,
+                    &manylight::sweep::image_path(&a.out, r.method, r.value),
                     f,
                     &meta(format!("{} {}", r.method, r.value_text())),
                 )?;
@@ -722,14 +767,14 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     )?;
     pb.finish_and_clear();
     if out.rendered_reference {
-        film::write_exr(
-            &a.out.join("reference.exr"),
+        film::stage_exr(
+            &mut files,
+            &reference_out,
             &out.reference,
             &meta("reference: brute force, all VPLs".into()),
         )?;
     }
-    let csv = a.out.join("results.csv");
-    manylight::sweep::write_csv(&csv, &out.results)?;
+    manylight::sweep::stage_csv(&mut files, &csv, &out.results)?;
     let series: Vec<manylight::plot::Series> = a
         .methods
         .iter()
@@ -758,8 +803,9 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         vis.name(),
         rayon::current_num_threads()
     );
-    let png = a.out.join("error_vs_time.png");
-    let labelled = manylight::plot::error_vs_time_png(&png, &title, a.metric.label(), &series)?;
+    let labelled =
+        manylight::plot::error_vs_time_png(&mut files, &png, &title, a.metric.label(), &series)?;
+    files.commit()?;
     if !a.quiet {
         if !labelled {
             eprintln!(
@@ -797,12 +843,9 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).unwrap_or_default();
-    film::write_atomic(path, |tmp| {
-        std::fs::write(tmp, text.as_bytes()).map_err(|e| film::FilmError::io(tmp, "write JSON", e))
-    })?;
-    Ok(())
+/// The `--stats` file, or `None` for none or `-` (standard output).
+fn stats_file(stats: &Option<PathBuf>) -> Option<&PathBuf> {
+    stats.as_ref().filter(|p| p.as_os_str() != "-")
 }
 
 fn run_info(path: &Path) -> Result<()> {
@@ -871,6 +914,11 @@ fn run_diff(
     error_image: Option<&Path>,
     scale: f32,
 ) -> Result<()> {
+    let mut files = Outputs::new();
+    files.inputs([a, b])?;
+    if let Some(p) = error_image {
+        files.declare(p, Kind::Png)?;
+    }
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {
@@ -886,7 +934,8 @@ fn run_diff(
     let m = metrics::diff(&fa, &fb)
         .map_err(|e| Error::Usage(format!("{} vs {}: {e}", a.display(), b.display())))?;
     if let Some(p) = error_image {
-        metrics::write_error_png(p, &fa, &fb, scale)?;
+        metrics::stage_error_png(&mut files, p, &fa, &fb, scale)?;
+        files.commit()?;
     }
     if as_json {
         println!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());

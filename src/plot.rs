@@ -7,7 +7,7 @@
 //! font the plot is still drawn — curves, markers, grid — but has no text, and
 //! [`error_vs_time_png`] says so; the CSV next to it carries the numbers.
 
-use crate::film::{write_rgb8_png, FilmError};
+use crate::film::{stage_rgb8_png, FilmError};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -67,9 +67,10 @@ pub const SIZE: (u32, u32) = (960, 640);
 /// Draws `series` on log-log axes (x: time in seconds, y: `y_label`), each curve in
 /// the given order with a marker per run, Pareto-optimal runs ringed in black, each marker labelled
 /// with its knob value. Points with error ≤ 0 (the reference itself) cannot sit on a log
-/// axis: they are drawn as a dashed vertical line at their time. Writes the PNG atomically;
+/// axis: they are drawn as a dashed vertical line at their time. Stages the PNG in `out`;
 /// returns whether text (title, axes, legend) could be drawn (see the module docs).
 pub fn error_vs_time_png(
+    out: &mut crate::output::Outputs,
     path: &Path,
     title: &str,
     y_label: &str,
@@ -82,7 +83,7 @@ pub fn error_vs_time_png(
         path: path.to_path_buf(),
         reason: format!("cannot draw the plot: {e}"),
     })?;
-    write_rgb8_png(path, w as usize, h as usize, buf)?;
+    stage_rgb8_png(out, path, w as usize, h as usize, buf)?;
     Ok(text)
 }
 

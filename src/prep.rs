@@ -154,8 +154,14 @@ fn decode_trees(b: &[u8], set: &LightSet, path: &Path) -> Result<LightTrees> {
     }
 }
 
-/// Writes the preparation of `scene` (atomically), with the light trees when given.
-pub fn save(path: &Path, scene: &Scene, set: &LightSet, trees: Option<&LightTrees>) -> Result<()> {
+/// Stages the preparation of `scene` at `path` in `out`, with the light trees when given.
+pub fn stage(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    scene: &Scene,
+    set: &LightSet,
+    trees: Option<&LightTrees>,
+) -> Result<()> {
     let vpls = io::encode(set);
     let tree_bytes = trees.map(encode_trees).unwrap_or_default();
     let mut bytes = Vec::with_capacity(48 + vpls.len() + tree_bytes.len());
@@ -167,9 +173,8 @@ pub fn save(path: &Path, scene: &Scene, set: &LightSet, trees: Option<&LightTree
     bytes.extend_from_slice(&(tree_bytes.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&Fnv::default().bytes(&tree_bytes).finish().to_le_bytes());
     bytes.extend_from_slice(&tree_bytes);
-    crate::film::write_atomic(path, |tmp| {
-        std::fs::write(tmp, &bytes)
-            .map_err(|e| crate::film::FilmError::io(tmp, "write preparation", e))
+    out.stage(path, |w| {
+        std::io::Write::write_all(w, &bytes).map_err(Into::into)
     })?;
     Ok(())
 }

@@ -204,8 +204,17 @@ pub struct RunResult {
 impl RunResult {
     /// `0.02`, `0.0625`, or `default`.
     pub fn value_text(&self) -> String {
-        self.value.map_or("default".into(), |v| format!("{v}"))
+        value_text(self.value)
     }
+}
+
+fn value_text(value: Option<f64>) -> String {
+    value.map_or("default".into(), |v| format!("{v}"))
+}
+
+/// Where `sweep --images` writes the image of `method` at knob `value`, under `dir`.
+pub fn image_path(dir: &Path, method: SolverKind, value: Option<f64>) -> std::path::PathBuf {
+    dir.join(format!("{method}_{}.exr", value_text(value)))
 }
 
 /// The error a sweep plots and ranks by.
@@ -401,7 +410,7 @@ pub fn mark_pareto(results: &mut [RunResult], metric: Metric) {
     }
 }
 
-/// The CSV header of [`write_csv`].
+/// The CSV header of [`stage_csv`].
 pub const CSV_HEADER: &str = "method,parameter_name,parameter,time_s,shadow_rays,light_evals,vpls,mean_rel_error,rel_mse,rel_rmse,rmse,p99_rel_error,max_rel_error,frac_above_2pct,ssim,pareto";
 
 /// The results as CSV text: [`CSV_HEADER`], then one row per run.
@@ -433,11 +442,15 @@ pub fn csv(results: &[RunResult]) -> String {
     s
 }
 
-/// Writes [`csv`] to `path` atomically.
-pub fn write_csv(path: &Path, results: &[RunResult]) -> Result<(), FilmError> {
+/// Stages [`csv`] at `path` in `out`.
+pub fn stage_csv(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    results: &[RunResult],
+) -> Result<(), FilmError> {
     let text = csv(results);
-    crate::film::write_atomic(path, |tmp| {
-        std::fs::write(tmp, text.as_bytes()).map_err(|e| FilmError::io(tmp, "write CSV", e))
+    out.stage(path, |w| {
+        std::io::Write::write_all(w, text.as_bytes()).map_err(Into::into)
     })
 }
 

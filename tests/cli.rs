@@ -340,7 +340,7 @@ fn diff_rejects_nan_and_size_mismatch() {
     let dir = scratch("diff_bad");
     let mut nan = Film::new(4, 4);
     nan.pixels[5] = Vec3::new(f32::NAN, 0.0, 0.0);
-    write_exr(&dir.join("nan.exr"), &nan, &[]).expect("write");
+    crate::common::write_raw_exr(&dir.join("nan.exr"), &nan);
     write_exr(&dir.join("ok.exr"), &Film::new(4, 4), &[]).expect("write");
     write_exr(&dir.join("big.exr"), &Film::new(8, 4), &[]).expect("write");
     let res = manylight()

@@ -194,3 +194,13 @@ impl RunOk for std::process::Command {
         res
     }
 }
+
+/// Writes `film` with the exr crate directly: `film::write_exr` refuses NaN and Inf pixels,
+/// and readers must still be tested on files that hold them.
+pub fn write_raw_exr(path: &Path, film: &manylight::film::Film) {
+    exr::prelude::write_rgb_file(path, film.width, film.height, |x, y| {
+        let p = film.get(x, y);
+        (p.x, p.y, p.z)
+    })
+    .expect("write raw EXR");
+}

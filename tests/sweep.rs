@@ -211,7 +211,7 @@ fn sweep_rejects_bad_input() {
     let dir = scratch("sweep_bad");
     let mut nan = Film::new(32, 32);
     nan.pixels[7].x = f32::NAN;
-    write_exr(&dir.join("nan.exr"), &nan, &[]).expect("write");
+    crate::common::write_raw_exr(&dir.join("nan.exr"), &nan);
     write_exr(&dir.join("small.exr"), &Film::new(16, 16), &[]).expect("write");
     let nan_path = dir.join("nan.exr");
     let small_path = dir.join("small.exr");

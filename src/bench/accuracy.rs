@@ -98,7 +98,11 @@ pub fn section(
         )?;
         if let Some(dir) = &opts.out {
             let d = dir.join(s.name);
-            sweep::write_csv(&d.join("results.csv"), &out.results)?;
+            let (csv, png) = (d.join("results.csv"), d.join("error_vs_time.png"));
+            let mut files = crate::output::Outputs::new();
+            files.declare(&csv, crate::output::Kind::Csv)?;
+            files.declare(&png, crate::output::Kind::Png)?;
+            sweep::stage_csv(&mut files, &csv, &out.results)?;
             let series: Vec<crate::plot::Series> = [SolverKind::Brute, SolverKind::Lightcuts]
                 .iter()
                 .map(|&m| crate::plot::Series {
@@ -124,11 +128,13 @@ pub fn section(
                 rayon::current_num_threads()
             );
             crate::plot::error_vs_time_png(
-                &d.join("error_vs_time.png"),
+                &mut files,
+                &png,
                 &title,
                 Metric::MeanRelError.label(),
                 &series,
             )?;
+            files.commit()?;
         }
         let exact = out
             .results

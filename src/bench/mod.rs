@@ -312,9 +312,8 @@ pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::error::Result<S
     let _ = std::fs::remove_dir_all(&tmp);
     if let Some(dir) = &opts.out {
         let text = report.clone();
-        crate::film::write_atomic(&dir.join("bench.md"), |t| {
-            std::fs::write(t, text.as_bytes())
-                .map_err(|e| crate::film::FilmError::io(t, "write report", e))
+        crate::output::write_one(&dir.join("bench.md"), crate::output::Kind::Markdown, |w| {
+            std::io::Write::write_all(w, text.as_bytes()).map_err(Into::into)
         })?;
     }
     Ok(report)

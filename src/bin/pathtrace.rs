@@ -31,6 +31,9 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    if let Err(e) = manylight::output::install_signal_cleanup("pathtrace") {
+        eprintln!("pathtrace: warning: cannot watch for signals: {e}");
+    }
     let a = Args::parse();
     let ov = Overrides {
         width: a.width,
@@ -52,6 +55,9 @@ fn main() -> ExitCode {
                 "pathtrace does not simulate participating media ([[medium]])",
             ));
         }
+        let mut files = manylight::output::Outputs::new();
+        files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+        files.declare(&a.out, manylight::output::Kind::Exr)?;
         let kind = if cfg!(embree) {
             BackendKind::Embree
         } else {
@@ -69,7 +75,8 @@ fn main() -> ExitCode {
             ("manylight.spp".to_string(), a.spp.to_string()),
             ("manylight.scene".to_string(), a.scene.display().to_string()),
         ];
-        manylight::film::write_exr(&a.out, &film, &meta)?;
+        manylight::film::stage_exr(&mut files, &a.out, &film, &meta)?;
+        files.commit()?;
         eprintln!(
             "pathtrace: {} spp, {:.1} s, {}",
             a.spp,

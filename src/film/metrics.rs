@@ -33,7 +33,7 @@ use std::path::Path;
 
 use glam::{DVec3, Vec3};
 
-use super::{write_rgb8_png, Film, FilmError};
+use super::{stage_rgb8_png, Film, FilmError};
 
 /// Relative weight of the mean reference brightness in the denominator guard.
 pub const GUARD_FRACTION: f64 = 1e-2;
@@ -269,13 +269,20 @@ pub fn error_colour(t: f64) -> [u8; 3] {
 /// Writes a false-colour PNG of the per-pixel relative error of `a` against the reference `b`
 /// (definition in the [module docs](self)): `e_p × scale` through black → blue → green →
 /// yellow → red, saturating at 1. Pixels non-finite in either image are drawn white.
-/// Replaced atomically.
-pub fn write_error_png(path: &Path, a: &Film, b: &Film, scale: f32) -> Result<(), FilmError> {
+/// Staged in `out`.
+pub fn stage_error_png(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    a: &Film,
+    b: &Film,
+    scale: f32,
+) -> Result<(), FilmError> {
     let (errors, _) = relative_errors(a, b).map_err(|e| FilmError::Invalid {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })?;
-    super::check_film(path, a)?;
+    // Shape only: non-finite input pixels are drawn white.
+    super::check_film_shape(path, a)?;
     let scale = f64::from(scale);
     let rgb = a
         .pixels
@@ -290,7 +297,7 @@ pub fn write_error_png(path: &Path, a: &Film, b: &Film, scale: f32) -> Result<()
             }
         })
         .collect();
-    write_rgb8_png(path, a.width, a.height, rgb)
+    stage_rgb8_png(out, path, a.width, a.height, rgb)
 }
 
 #[cfg(test)]
@@ -478,12 +485,18 @@ mod tests {
         let b = gradient(5, 3);
         let mut a = b.clone();
         a.set(0, 0, Vec3::splat(f32::NAN));
-        write_error_png(&path, &a, &b, 10.0).unwrap();
+        let write = |a: &Film, b: &Film| {
+            let mut out = crate::output::Outputs::new();
+            out.declare(&path, crate::output::Kind::Png)?;
+            stage_error_png(&mut out, &path, a, b, 10.0)?;
+            out.commit()
+        };
+        write(&a, &b).unwrap();
         let img = image::open(&path).unwrap().to_rgb8();
         assert_eq!(img.dimensions(), (5, 3));
         assert_eq!(img.get_pixel(0, 0).0, [255, 255, 255]);
         assert_eq!(img.get_pixel(1, 0).0, [0, 0, 0]);
-        assert!(write_error_png(&path, &a, &Film::new(3, 5), 1.0).is_err());
+        assert!(write(&a, &Film::new(3, 5)).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -21,7 +21,7 @@ fn stray_files(dir: &Path, keep: &[&str]) -> Vec<String> {
         .collect()
 }
 
-/// A film whose values exercise f32 edge cases: zero, -0, subnormals, huge, infinities.
+/// A film whose values exercise f32 edge cases: zero, -0, subnormals, the largest finite.
 fn tricky_film() -> Film {
     let mut film = Film::new(7, 5);
     for (i, p) in film.pixels.iter_mut().enumerate() {
@@ -29,8 +29,8 @@ fn tricky_film() -> Film {
         *p = Vec3::new(t * 0.123_456_79, 1.0 / (t + 1.0), (t * 0.7).sin() * 1e4);
     }
     film.set(0, 0, Vec3::new(0.0, -0.0, f32::MIN_POSITIVE / 8.0));
-    film.set(6, 4, Vec3::new(f32::MAX, f32::INFINITY, f32::NEG_INFINITY));
-    film.set(3, 2, Vec3::new(f32::NAN, 1e-30, -5.5));
+    film.set(6, 4, Vec3::new(f32::MAX, f32::MIN, -f32::MAX));
+    film.set(3, 2, Vec3::new(-f32::MIN_POSITIVE, 1e-30, -5.5));
     film
 }
 
@@ -188,33 +188,45 @@ fn reading_bad_files_names_the_file() {
     cleanup(&dir);
 }
 
+/// Writes `film` with the exr crate directly, bypassing [`write_exr`]'s refusal of NaN and
+/// Inf, so that readers can be tested on such files.
+fn write_raw_exr(path: &Path, film: &Film) {
+    exr::prelude::write_rgb_file(path, film.width, film.height, |x, y| {
+        let p = film.get(x, y);
+        (p.x, p.y, p.z)
+    })
+    .unwrap();
+}
+
 #[test]
-fn write_atomic_failure_leaves_nothing_and_keeps_old_file() {
+fn failed_writes_leave_nothing_and_keep_the_old_file() {
+    use crate::output::{write_one, Kind};
     let dir = scratch("atomic");
     let path = dir.join("image.exr");
 
     // Failure with no previous file: nothing at all remains, even if the writer wrote a part.
-    let err = write_atomic(&path, |tmp| {
-        fs::write(tmp, b"partial").unwrap();
-        Err(FilmError::invalid(tmp, "simulated failure"))
+    let err = write_one(&path, Kind::Exr, |w| {
+        std::io::Write::write_all(w, b"partial")?;
+        Err("simulated failure".into())
     })
     .unwrap_err();
-    assert!(err.to_string().contains("simulated failure"));
+    assert!(err.to_string().contains("simulated failure"), "{err}");
+    assert!(err.to_string().contains("image.exr"), "{err}");
     assert!(stray_files(&dir, &[]).is_empty());
 
     // Failure over an existing file: the old content survives.
     fs::write(&path, b"old").unwrap();
-    let _ = write_atomic(&path, |tmp| {
-        fs::write(tmp, b"new but broken").unwrap();
-        Err(FilmError::invalid(tmp, "simulated failure"))
+    let _ = write_one(&path, Kind::Exr, |w| {
+        std::io::Write::write_all(w, b"new but broken")?;
+        Err("simulated failure".into())
     });
     assert_eq!(fs::read(&path).unwrap(), b"old");
     assert!(stray_files(&dir, &["image.exr"]).is_empty());
 
     // A panicking writer also cleans up.
     let panicked = std::panic::catch_unwind(|| {
-        let _ = write_atomic(&path, |tmp| {
-            fs::write(tmp, b"half").unwrap();
+        let _ = write_one(&path, Kind::Exr, |w| {
+            std::io::Write::write_all(w, b"half").unwrap();
             panic!("writer panicked");
         });
     });
@@ -229,24 +241,41 @@ fn write_atomic_failure_leaves_nothing_and_keeps_old_file() {
         pixels: vec![Vec3::ZERO; 3],
     };
     assert!(write_exr(&path, &broken, &[]).is_err());
-    assert!(write_png(&path, &broken, 0.0).is_err());
     assert_eq!(fs::read(&path).unwrap(), b"old");
 
-    // Success replaces it, using a temporary beside the target.
-    write_atomic(&path, |tmp| {
-        assert_eq!(tmp.parent(), Some(dir.as_path()));
-        assert!(tmp
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .starts_with(".image.exr.tmp-"));
-        fs::write(tmp, b"new").map_err(|e| FilmError::io(tmp, "write", e))
+    // Success replaces it.
+    write_one(&path, Kind::Exr, |w| {
+        std::io::Write::write_all(w, b"new").map_err(Into::into)
     })
     .unwrap();
     assert_eq!(fs::read(&path).unwrap(), b"new");
     assert!(stray_files(&dir, &["image.exr"]).is_empty());
 
-    assert!(write_atomic(Path::new("/"), |_| Ok(())).is_err());
+    assert!(write_one(Path::new("/"), Kind::Exr, |_| Ok(())).is_err());
+    cleanup(&dir);
+}
+
+#[test]
+fn nonfinite_pixels_are_never_written() {
+    let dir = scratch("nonfinite");
+    let path = dir.join("out.exr");
+    fs::write(&path, b"old").unwrap();
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut film = Film::new(3, 2);
+        film.set(1, 1, Vec3::new(0.5, bad, 0.0));
+        let err = write_exr(&path, &film, &[]).unwrap_err();
+        assert!(err.to_string().contains("NaN or infinite"), "{err}");
+        assert!(write_png(&dir.join("out.png"), &film, 0.0).is_err());
+    }
+    assert_eq!(fs::read(&path).unwrap(), b"old");
+    assert!(stray_files(&dir, &["out.exr"]).is_empty());
+    // Files holding them (written by other tools) are still read, bit for bit.
+    let mut film = Film::new(2, 1);
+    film.set(0, 0, Vec3::new(f32::NAN, f32::INFINITY, f32::NEG_INFINITY));
+    write_raw_exr(&path, &film);
+    let back = read_exr(&path).unwrap();
+    assert_eq!(back.count_nonfinite(), 1);
+    assert!(back.get(0, 0).x.is_nan() && back.get(0, 0).y == f32::INFINITY);
     cleanup(&dir);
 }
 
@@ -256,7 +285,7 @@ fn png_is_8_bit_rgb_with_srgb_encoding() {
     let path = dir.join("out.png");
     let mut film = Film::new(5, 3);
     film.set(0, 0, Vec3::new(0.25, 0.09, 0.0));
-    film.set(4, 2, Vec3::new(10.0, -1.0, f32::NAN));
+    film.set(4, 2, Vec3::new(10.0, -1.0, 0.0));
     write_png(&path, &film, 1.0).unwrap();
 
     let img = image::open(&path).unwrap();

@@ -15,23 +15,24 @@
 use super::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
 use crate::error::{Error, Result};
 use glam::Vec3;
-use std::io::{BufWriter, Read, Write};
+use std::io::{Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MLVPL\0\0\x01";
 
-/// Writes the set (to a temporary file, renamed on success).
-pub fn save(path: &Path, set: &LightSet) -> Result<()> {
+/// Stages the set at `path` in `out` (see [`crate::output`]).
+pub fn stage(out: &mut crate::output::Outputs, path: &Path, set: &LightSet) -> Result<()> {
     let bytes = encode(set);
-    crate::film::write_atomic(path, |tmp| {
-        std::fs::File::create(tmp)
-            .and_then(|f| {
-                let mut w = BufWriter::new(f);
-                w.write_all(&bytes)?;
-                w.flush()
-            })
-            .map_err(|e| crate::film::FilmError::io(tmp, "write VPL file", e))
-    })?;
+    out.stage(path, |w| w.write_all(&bytes).map_err(Into::into))?;
+    Ok(())
+}
+
+/// [`stage`] as a run of its own: one output, committed at once.
+pub fn save(path: &Path, set: &LightSet) -> Result<()> {
+    let mut out = crate::output::Outputs::new();
+    out.declare(path, crate::output::Kind::Vpl)?;
+    stage(&mut out, path, set)?;
+    out.commit()?;
     Ok(())
 }
 

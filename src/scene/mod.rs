@@ -198,6 +198,9 @@ pub struct Scene {
     /// Motion blur: the shutter and the time-stepped geometry; `None` for a static scene
     /// (no `[camera] shutter`, or nothing moves), which has no time dimension at all.
     pub motion: Option<SceneMotion>,
+    /// Every file the scene was read from: the scene file, meshes, MTL libraries, textures
+    /// and environment maps (outputs must never be one of them).
+    pub inputs: Vec<PathBuf>,
 }
 
 /// The surface at a ray hit.
@@ -472,6 +475,7 @@ impl Scene {
             },
         };
         let mut environment = None;
+        let mut env_file: Option<PathBuf> = None;
         let mut spot_lights = Vec::new();
         for l in &desc.light {
             match l.get_ref() {
@@ -494,6 +498,7 @@ impl Scene {
                     }
                     let env = match (file, radiance) {
                         (Some(f), None) => {
+                            env_file = Some(dir.join(f));
                             let (w, h, texels) = load_environment_map(&dir.join(f))?;
                             Environment::new(
                                 w,
@@ -721,6 +726,7 @@ impl Scene {
             },
         );
         scene.environment = environment;
+        scene.inputs.extend(env_file);
         if let Some(m) = &scene_motion {
             for &p in &m.positions {
                 scene.bounds.grow(p);
@@ -818,7 +824,7 @@ impl Scene {
             }
         }
         Scene {
-            path,
+            path: path.clone(),
             camera,
             positions: data.positions,
             indices: data.indices,
@@ -836,6 +842,7 @@ impl Scene {
             bounds,
             medium: None,
             motion: None,
+            inputs: std::iter::once(path.clone()).chain(data.files).collect(),
         }
     }
 

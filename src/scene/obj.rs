@@ -27,6 +27,8 @@ pub struct MeshData {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     texture_ids: HashMap<PathBuf, u32>,
+    /// The files read: OBJ, MTL and texture paths, in reading order.
+    pub files: Vec<PathBuf>,
 }
 
 /// A placement applied to a mesh on load: `p' = p·scale + translate`.
@@ -81,6 +83,12 @@ impl MeshData {
             None => Error::input(path, None, format!("cannot load its MTL library: {e}")),
         })?;
         let mtl_of = mtl_of.into_inner();
+        self.files.push(path.to_path_buf());
+        for mtl in mtl_of.values() {
+            if !self.files.contains(mtl) {
+                self.files.push(mtl.clone());
+            }
+        }
 
         // Materials of this file, appended to the scene's list.
         let base = self.materials.len() as u32;
@@ -247,6 +255,7 @@ impl MeshData {
         if let Some(&id) = self.texture_ids.get(path) {
             return Ok(id);
         }
+        self.files.push(path.to_path_buf());
         let img = image::open(path)
             .map_err(|e| Error::input(path, None, format!("cannot read texture: {e}")))?
             .to_rgb8();

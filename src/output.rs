@@ -1,0 +1,856 @@
+//! The output files of one command, written as one commit.
+//!
+//! A command first [declares](Outputs::declare) every file it will write and
+//! [records](Outputs::input) every file it reads. Declaring refuses, before any work is done:
+//!
+//! - a name whose extension says another format than the one written (`--out x.png`);
+//! - an existing path that is not a regular file (directory, device, FIFO, socket) or a
+//!   symbolic link to nothing;
+//! - a path that is, or links to, one of the inputs or another output: the same canonical
+//!   path, or the same device and inode (hard links).
+//!
+//! When the results are ready, each output is [staged](Outputs::stage): written in full to
+//! a temporary file and flushed to disk. On Linux the temporary has no name
+//! (`O_TMPFILE`), so a process killed at any moment, even by `SIGKILL`, leaves nothing
+//! behind; elsewhere it is a hidden file beside the target. Only when every output is
+//! staged does [`Outputs::commit`] create the missing output directories, give the
+//! temporaries their names and rename them over the targets, then sync the directories. A
+//! failure before the commit, or dropping the [`Outputs`], removes every temporary and leaves
+//! every previous output as it was; errors name the final path, never a temporary.
+//!
+//! [`install_signal_cleanup`] makes SIGINT, SIGTERM and SIGHUP end the process with exit
+//! code 128 + the signal's number, after removing any named temporaries. The commit's
+//! rename phase holds the same lock as the signal handler, so a signal that arrives during
+//! it takes effect once every output is in place: a run leaves either all its outputs or
+//! none of them.
+
+use crate::film::FilmError;
+use std::ffi::OsString;
+use std::fs;
+use std::io;
+use std::os::unix::fs::{FileTypeExt, MetadataExt};
+use std::path::{Component, Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
+
+/// What an output file holds; its name must say so.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Exr,
+    Png,
+    Json,
+    Csv,
+    Markdown,
+    /// A `--save-vpls` file (any name that does not say another format).
+    Vpl,
+    /// A `prepare` file (any name that does not say another format).
+    Prep,
+}
+
+impl Kind {
+    /// The extensions a file of this kind must have; empty = any extension that is not
+    /// another kind's (or an input format's).
+    fn extensions(self) -> &'static [&'static str] {
+        match self {
+            Kind::Exr => &["exr"],
+            Kind::Png => &["png"],
+            Kind::Json => &["json"],
+            Kind::Csv => &["csv"],
+            Kind::Markdown => &["md"],
+            Kind::Vpl | Kind::Prep => &[],
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Kind::Exr => "OpenEXR image",
+            Kind::Png => "PNG image",
+            Kind::Json => "JSON file",
+            Kind::Csv => "CSV file",
+            Kind::Markdown => "Markdown report",
+            Kind::Vpl => "VPL file",
+            Kind::Prep => "preparation file",
+        }
+    }
+}
+
+/// Extensions that name a format of their own: an output of another kind must not carry them.
+const FORMAT_EXTENSIONS: &[&str] = &[
+    "exr", "png", "json", "csv", "md", "toml", "obj", "mtl", "ply", "pbrt", "xml", "jpg", "jpeg",
+    "hdr", "pfm", "tga", "txt",
+];
+
+/// Who a file is: its canonical path and, when it exists, its device and inode.
+#[derive(Clone, Debug)]
+struct Identity {
+    shown: PathBuf,
+    canonical: PathBuf,
+    inode: Option<(u64, u64)>,
+}
+
+impl Identity {
+    fn same_file(&self, other: &Identity) -> bool {
+        self.canonical == other.canonical
+            || matches!((self.inode, other.inode), (Some(a), Some(b)) if a == b)
+    }
+}
+
+#[derive(Debug)]
+struct Declared {
+    id: Identity,
+    /// The nearest existing directory above the target (its parent when that exists).
+    anchor: PathBuf,
+}
+
+/// A temporary file in the anchor directory: unnamed (Linux `O_TMPFILE`) or a hidden
+/// file removed unless committed.
+struct Temp {
+    file: fs::File,
+    named: Option<PathBuf>,
+}
+
+struct Staged {
+    output: usize,
+    temp: Temp,
+}
+
+/// The inputs and outputs of one command; see the [module docs](self).
+#[derive(Default)]
+pub struct Outputs {
+    inputs: Vec<Identity>,
+    declared: Vec<Declared>,
+    staged: Vec<Staged>,
+}
+
+fn refuse(path: &Path, reason: impl Into<String>) -> FilmError {
+    FilmError::invalid(path, reason)
+}
+
+/// Lexically resolves `.` and `..` in `rest` on top of `base`.
+fn join_normalised(base: PathBuf, rest: &[OsString]) -> PathBuf {
+    let mut p = base;
+    for c in rest {
+        match Path::new(c).components().next() {
+            Some(Component::ParentDir) => {
+                p.pop();
+            }
+            Some(Component::CurDir) | None => {}
+            _ => p.push(c),
+        }
+    }
+    p
+}
+
+fn describe(ft: fs::FileType) -> &'static str {
+    if ft.is_dir() {
+        "a directory"
+    } else if ft.is_char_device() {
+        "a character device"
+    } else if ft.is_block_device() {
+        "a block device"
+    } else if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+fn identity_of_existing(path: &Path) -> Option<Identity> {
+    let meta = fs::metadata(path).ok()?;
+    Some(Identity {
+        shown: path.to_path_buf(),
+        canonical: fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+        inode: Some((meta.dev(), meta.ino())),
+    })
+}
+
+impl Outputs {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records a file the command reads. Refused when it is one of the declared outputs.
+    /// A path that does not exist is ignored (its reader reports it).
+    pub fn input(&mut self, path: &Path) -> Result<(), FilmError> {
+        let Some(id) = identity_of_existing(path) else {
+            return Ok(());
+        };
+        if let Some(d) = self.declared.iter().find(|d| d.id.same_file(&id)) {
+            return Err(clash_with_input(&d.id.shown, path));
+        }
+        self.inputs.push(id);
+        Ok(())
+    }
+
+    /// Records every path of `paths` as an input.
+    pub fn inputs<'a>(
+        &mut self,
+        paths: impl IntoIterator<Item = &'a Path>,
+    ) -> Result<(), FilmError> {
+        paths.into_iter().try_for_each(|p| self.input(p))
+    }
+
+    /// Declares an output of `kind` at `path`; see the [module docs](self) for what is refused.
+    /// Creates nothing.
+    pub fn declare(&mut self, path: &Path, kind: Kind) -> Result<(), FilmError> {
+        let name = path
+            .file_name()
+            .ok_or_else(|| refuse(path, "output path has no file name"))?;
+        let ext = Path::new(name)
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let wanted = kind.extensions();
+        match (&ext, wanted.is_empty()) {
+            (Some(e), false) if wanted.contains(&e.as_str()) => {}
+            (_, false) => {
+                return Err(refuse(
+                    path,
+                    format!(
+                        "the output is a {} and its name must end in .{}",
+                        kind.label(),
+                        wanted[0]
+                    ),
+                ))
+            }
+            (Some(e), true) if FORMAT_EXTENSIONS.contains(&e.as_str()) => {
+                return Err(refuse(
+                    path,
+                    format!(
+                        "the output is a {} but its name says .{e}; choose another name",
+                        kind.label()
+                    ),
+                ))
+            }
+            _ => {}
+        }
+
+        let (id, anchor) = match fs::symlink_metadata(path) {
+            Ok(_) => {
+                let meta = fs::metadata(path).map_err(|_| {
+                    refuse(
+                        path,
+                        "output path is a symbolic link to nothing; remove it first",
+                    )
+                })?;
+                if !meta.is_file() {
+                    return Err(refuse(
+                        path,
+                        format!(
+                            "output path is {}; only regular files are replaced",
+                            describe(meta.file_type())
+                        ),
+                    ));
+                }
+                let canonical = fs::canonicalize(path)
+                    .map_err(|e| FilmError::io(path, "resolve output path", e))?;
+                let anchor = canonical
+                    .parent()
+                    .map_or_else(|| PathBuf::from("/"), Path::to_path_buf);
+                (
+                    Identity {
+                        shown: path.to_path_buf(),
+                        canonical,
+                        inode: Some((meta.dev(), meta.ino())),
+                    },
+                    anchor,
+                )
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                // Walk up to the nearest existing ancestor; it must be a directory.
+                let mut rest = vec![name.to_os_string()];
+                let mut dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                loop {
+                    let probe = if dir.as_os_str().is_empty() {
+                        Path::new(".")
+                    } else {
+                        dir.as_path()
+                    };
+                    match fs::metadata(probe) {
+                        Ok(m) if m.is_dir() => break,
+                        Ok(_) => {
+                            return Err(refuse(
+                                probe,
+                                format!(
+                                    "is not a directory, so {} cannot be written",
+                                    path.display()
+                                ),
+                            ))
+                        }
+                        Err(_) if fs::symlink_metadata(probe).is_ok() => {
+                            return Err(refuse(probe, "is a symbolic link to nothing"))
+                        }
+                        Err(_) => match dir.components().next_back() {
+                            Some(c) => {
+                                rest.push(c.as_os_str().to_os_string());
+                                dir.pop();
+                            }
+                            None => break,
+                        },
+                    }
+                }
+                let base = if dir.as_os_str().is_empty() {
+                    PathBuf::from(".")
+                } else {
+                    dir
+                };
+                let anchor = fs::canonicalize(&base)
+                    .map_err(|e| FilmError::io(&base, "resolve output directory", e))?;
+                rest.reverse();
+                let mut canonical = join_normalised(anchor.clone(), &rest);
+                let mut inode = None;
+                let mut anchor = anchor;
+                // `missing/../file` names an existing file once `..` is resolved.
+                if let Ok(meta) = fs::metadata(&canonical) {
+                    if !meta.is_file() {
+                        return Err(refuse(
+                            path,
+                            format!(
+                                "output path is {}; only regular files are replaced",
+                                describe(meta.file_type())
+                            ),
+                        ));
+                    }
+                    inode = Some((meta.dev(), meta.ino()));
+                    canonical = fs::canonicalize(&canonical).unwrap_or(canonical);
+                    anchor = canonical.parent().map_or(anchor, Path::to_path_buf);
+                }
+                (
+                    Identity {
+                        shown: path.to_path_buf(),
+                        canonical,
+                        inode,
+                    },
+                    anchor,
+                )
+            }
+            Err(e) => return Err(FilmError::io(path, "inspect output path", e)),
+        };
+
+        if let Some(i) = self.inputs.iter().find(|i| i.same_file(&id)) {
+            return Err(clash_with_input(path, &i.shown));
+        }
+        if let Some(d) = self.declared.iter().find(|d| d.id.same_file(&id)) {
+            return Err(refuse(
+                path,
+                format!(
+                    "is the same file as another output of this run, {}",
+                    d.id.shown.display()
+                ),
+            ));
+        }
+        // The directory must accept a new file now, not after the work is done.
+        drop(
+            create_temp(&anchor, name)
+                .map_err(|e| FilmError::io(path, "write in the output directory of", e))?,
+        );
+        self.declared.push(Declared { id, anchor });
+        Ok(())
+    }
+
+    /// Writes the declared output `path` in full to a temporary file through `write` and
+    /// flushes it to disk. Nothing is visible at `path` until [`Outputs::commit`].
+    pub fn stage(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(&mut io::BufWriter<&mut fs::File>) -> Result<(), WriteError>,
+    ) -> Result<(), FilmError> {
+        let output = self
+            .declared
+            .iter()
+            .position(|d| d.id.shown == path)
+            .ok_or_else(|| refuse(path, "internal: output written without being declared"))?;
+        if self.staged.iter().any(|s| s.output == output) {
+            return Err(refuse(path, "internal: output written twice"));
+        }
+        let d = &self.declared[output];
+        let name = path.file_name().unwrap_or_default();
+        let (file, named) = create_temp(&d.anchor, name)
+            .map_err(|e| FilmError::io(path, "create a temporary file for", e))?;
+        // Owned by `self.staged` from here on, so that a failure leaves nothing behind.
+        self.staged.push(Staged {
+            output,
+            temp: Temp { file, named },
+        });
+        let Some(staged) = self.staged.last_mut() else {
+            return Err(refuse(path, "internal: staging"));
+        };
+        let file = &mut staged.temp.file;
+        let result = {
+            let mut w = io::BufWriter::new(&mut *file);
+            write(&mut w).and_then(|()| io::Write::flush(&mut w).map_err(WriteError::from))
+        };
+        if let Err(e) = result {
+            self.discard_last();
+            return Err(FilmError::Write {
+                path: path.to_path_buf(),
+                source: e,
+            });
+        }
+        if let Err(e) = file.sync_all() {
+            self.discard_last();
+            return Err(FilmError::io(path, "flush to disk", e));
+        }
+        test_delay(path);
+        Ok(())
+    }
+
+    fn discard_last(&mut self) {
+        if let Some(s) = self.staged.pop() {
+            remove_temp(s.temp);
+        }
+    }
+
+    /// Names every staged temporary and renames it over its target; see the
+    /// [module docs](self). Every declared output must have been staged.
+    pub fn commit(mut self) -> Result<(), FilmError> {
+        if let Some(d) = (0..self.declared.len())
+            .find(|&i| !self.staged.iter().any(|s| s.output == i))
+            .map(|i| &self.declared[i])
+        {
+            return Err(refuse(
+                &d.id.shown,
+                "internal: declared output was not written",
+            ));
+        }
+        let guard = commit_lock();
+        let staged = std::mem::take(&mut self.staged);
+        let mut created: Vec<PathBuf> = Vec::new();
+        let mut named: Vec<(usize, PathBuf)> = Vec::new();
+        let mut failure = None;
+        for s in staged {
+            let d = &self.declared[s.output];
+            let target = &d.id.canonical;
+            let dir = target.parent().unwrap_or(Path::new("/")).to_path_buf();
+            if let Err(e) = create_dirs(&dir, &mut created) {
+                failure = Some(FilmError::io(
+                    &d.id.shown,
+                    "create the output directory of",
+                    e,
+                ));
+                remove_temp(s.temp);
+                continue;
+            }
+            if failure.is_some() {
+                remove_temp(s.temp);
+                continue;
+            }
+            match name_temp(s.temp, &dir, target) {
+                Ok(p) => named.push((s.output, p)),
+                Err(e) => failure = Some(FilmError::io(&d.id.shown, "write", e)),
+            }
+        }
+        if let Some(e) = failure {
+            for (_, p) in named {
+                let _ = fs::remove_file(&p);
+                forget_named(&p);
+            }
+            remove_created(&created);
+            drop(guard);
+            return Err(e);
+        }
+        let mut dirs: Vec<PathBuf> = Vec::new();
+        for (i, (output, tmp)) in named.iter().enumerate() {
+            let d = &self.declared[*output];
+            if let Err(e) = fs::rename(tmp, &d.id.canonical) {
+                for (_, rest) in &named[i..] {
+                    let _ = fs::remove_file(rest);
+                    forget_named(rest);
+                }
+                drop(guard);
+                return Err(FilmError::io(
+                    &d.id.shown,
+                    "rename the finished file onto",
+                    e,
+                ));
+            }
+            forget_named(tmp);
+            let dir =
+                d.id.canonical
+                    .parent()
+                    .unwrap_or(Path::new("/"))
+                    .to_path_buf();
+            if !dirs.contains(&dir) {
+                dirs.push(dir);
+            }
+        }
+        let made_in = created.iter().filter_map(|c| c.parent());
+        for dir in dirs.iter().map(PathBuf::as_path).chain(made_in) {
+            if let Ok(f) = fs::File::open(dir) {
+                let _ = f.sync_all();
+            }
+        }
+        drop(guard);
+        Ok(())
+    }
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        for s in self.staged.drain(..) {
+            remove_temp(s.temp);
+        }
+    }
+}
+
+/// What a writer of [`Outputs::stage`] can fail with; reported against the final path.
+pub type WriteError = Box<dyn std::error::Error + Send + Sync>;
+
+fn clash_with_input(output: &Path, input: &Path) -> FilmError {
+    refuse(
+        output,
+        format!(
+            "is the same file as the input {}; writing it would destroy the input",
+            input.display()
+        ),
+    )
+}
+
+/// Declares, stages and commits one output: the single-file form of [`Outputs`].
+pub fn write_one(
+    path: &Path,
+    kind: Kind,
+    write: impl FnOnce(&mut io::BufWriter<&mut fs::File>) -> Result<(), WriteError>,
+) -> Result<(), FilmError> {
+    let mut out = Outputs::new();
+    out.declare(path, kind)?;
+    out.stage(path, write)?;
+    out.commit()
+}
+
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+fn temp_name(target_name: &std::ffi::OsStr) -> OsString {
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let mut s = OsString::from(".");
+    s.push(target_name);
+    s.push(format!(".manylight-{}-{n}.tmp", std::process::id()));
+    s
+}
+
+/// A new temporary file in `dir`: unnamed where the system allows (`None`), else a hidden
+/// file registered for removal on a signal (`Some(path)`).
+fn create_temp(
+    dir: &Path,
+    target_name: &std::ffi::OsStr,
+) -> io::Result<(fs::File, Option<PathBuf>)> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{Mode, OFlags};
+        match rustix::fs::openat(
+            rustix::fs::CWD,
+            dir,
+            OFlags::TMPFILE | OFlags::RDWR | OFlags::CLOEXEC,
+            Mode::from_raw_mode(0o666),
+        ) {
+            Ok(fd) => return Ok((fs::File::from(fd), None)),
+            // File systems without O_TMPFILE fall back to a named temporary.
+            Err(e) if e == rustix::io::Errno::OPNOTSUPP || e == rustix::io::Errno::ISDIR => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    let path = dir.join(temp_name(target_name));
+    register_named(&path);
+    match fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&path)
+    {
+        Ok(f) => Ok((f, Some(path))),
+        Err(e) => {
+            forget_named(&path);
+            Err(e)
+        }
+    }
+}
+
+/// Gives a staged temporary a hidden name in `dir` (the target's directory), ready to be
+/// renamed onto `target`.
+fn name_temp(temp: Temp, dir: &Path, target: &Path) -> io::Result<PathBuf> {
+    let target_name = target.file_name().unwrap_or_default();
+    if let Some(p) = temp.named {
+        if p.parent() == Some(dir) {
+            return Ok(p);
+        }
+        let to = dir.join(temp_name(target_name));
+        register_named(&to);
+        let r = fs::rename(&p, &to);
+        forget_named(&p);
+        return r.map(|()| to);
+    }
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let to = dir.join(temp_name(target_name));
+        register_named(&to);
+        let fd_path = format!("/proc/self/fd/{}", temp.file.as_raw_fd());
+        let r = rustix::fs::linkat(
+            rustix::fs::CWD,
+            fd_path.as_str(),
+            rustix::fs::CWD,
+            &to,
+            rustix::fs::AtFlags::SYMLINK_FOLLOW,
+        );
+        drop(temp.file);
+        match r {
+            Ok(()) => Ok(to),
+            Err(e) => {
+                forget_named(&to);
+                Err(e.into())
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        drop(temp.file);
+        Err(io::Error::other("unnamed temporaries need Linux"))
+    }
+}
+
+fn remove_temp(temp: Temp) {
+    drop(temp.file);
+    if let Some(p) = temp.named {
+        let _ = fs::remove_file(&p);
+        forget_named(&p);
+    }
+}
+
+/// Creates `dir` and its missing parents, recording the ones it made (outermost first).
+fn create_dirs(dir: &Path, created: &mut Vec<PathBuf>) -> io::Result<()> {
+    if dir.is_dir() {
+        return Ok(());
+    }
+    if let Some(parent) = dir.parent() {
+        create_dirs(parent, created)?;
+    }
+    match fs::create_dir(dir) {
+        Ok(()) => {
+            created.push(dir.to_path_buf());
+            Ok(())
+        }
+        Err(e) if e.kind() == io::ErrorKind::AlreadyExists && dir.is_dir() => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
+fn remove_created(created: &[PathBuf]) {
+    for d in created.iter().rev() {
+        let _ = fs::remove_dir(d);
+    }
+}
+
+/// Named temporaries alive in this process, removed by the signal handler.
+static NAMED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Held while a commit renames its files, and by the signal handler before it exits.
+static COMMIT: Mutex<()> = Mutex::new(());
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn commit_lock() -> MutexGuard<'static, ()> {
+    lock(&COMMIT)
+}
+
+fn register_named(p: &Path) {
+    lock(&NAMED).push(p.to_path_buf());
+}
+
+fn forget_named(p: &Path) {
+    let mut v = lock(&NAMED);
+    if let Some(i) = v.iter().position(|q| q == p) {
+        v.swap_remove(i);
+    }
+}
+
+/// Ends the process on SIGINT, SIGTERM or SIGHUP with exit code 128 + the signal number,
+/// once no commit is renaming files and after removing every named temporary (unnamed
+/// ones vanish with the process). Call once, early in `main`.
+pub fn install_signal_cleanup(program: &'static str) -> io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                let _commit = commit_lock();
+                for p in lock(&NAMED).drain(..) {
+                    let _ = fs::remove_file(p);
+                }
+                let name = match sig {
+                    SIGINT => "SIGINT",
+                    SIGTERM => "SIGTERM",
+                    _ => "SIGHUP",
+                };
+                eprintln!(
+                    "{program}: interrupted by {name}; outputs not yet committed were discarded"
+                );
+                std::process::exit(128 + sig);
+            }
+        })?;
+    Ok(())
+}
+
+/// Test hook: with `MANYLIGHT_TEST_STAGE_DELAY_MS` set, each staged output is announced on
+/// standard error and held that long before the next step, so that tests can signal or
+/// kill the process while its temporaries exist.
+fn test_delay(path: &Path) {
+    if let Some(ms) = std::env::var("MANYLIGHT_TEST_STAGE_DELAY_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        eprintln!("manylight: test: staged {}", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(ms.min(60_000)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("manylight-output-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).expect("scratch dir");
+        d
+    }
+
+    fn text(
+        s: &'static str,
+    ) -> impl FnOnce(&mut io::BufWriter<&mut fs::File>) -> Result<(), WriteError> {
+        move |w| io::Write::write_all(w, s.as_bytes()).map_err(WriteError::from)
+    }
+
+    fn listing(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .expect("read dir")
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_failed_stage_keeps_every_previous_output_and_leaves_nothing() {
+        let d = scratch("failed");
+        fs::write(d.join("a.json"), "old a").expect("write");
+        let mut out = Outputs::new();
+        out.declare(&d.join("a.json"), Kind::Json)
+            .expect("declare a");
+        out.declare(&d.join("new/b.csv"), Kind::Csv)
+            .expect("declare b");
+        out.stage(&d.join("a.json"), text("new a"))
+            .expect("stage a");
+        let err = out
+            .stage(&d.join("new/b.csv"), |_| Err("disk on fire".into()))
+            .expect_err("failing writer");
+        assert!(err.to_string().contains("new/b.csv"), "{err}");
+        assert!(!err.to_string().contains(".tmp"), "{err}");
+        drop(out);
+        assert_eq!(fs::read_to_string(d.join("a.json")).expect("read"), "old a");
+        assert_eq!(
+            listing(&d),
+            vec!["a.json".to_string()],
+            "no temporaries, no new directory"
+        );
+    }
+
+    #[test]
+    fn commit_replaces_all_and_creates_directories_only_then() {
+        let d = scratch("commit");
+        fs::write(d.join("a.json"), "old a").expect("write");
+        let mut out = Outputs::new();
+        out.declare(&d.join("a.json"), Kind::Json)
+            .expect("declare a");
+        out.declare(&d.join("x/y/b.csv"), Kind::Csv)
+            .expect("declare b");
+        out.stage(&d.join("a.json"), text("new a"))
+            .expect("stage a");
+        out.stage(&d.join("x/y/b.csv"), text("b")).expect("stage b");
+        assert!(!d.join("x").exists(), "directories appear only at commit");
+        out.commit().expect("commit");
+        assert_eq!(fs::read_to_string(d.join("a.json")).expect("read"), "new a");
+        assert_eq!(fs::read_to_string(d.join("x/y/b.csv")).expect("read"), "b");
+        assert_eq!(listing(&d), vec!["a.json".to_string(), "x".to_string()]);
+    }
+
+    #[test]
+    fn outputs_that_are_inputs_or_each_other_are_refused() {
+        let d = scratch("clash");
+        let input = d.join("scene.toml");
+        fs::write(&input, "x").expect("write");
+        fs::hard_link(&input, d.join("hard.json")).expect("hard link");
+        std::os::unix::fs::symlink(&input, d.join("soft.json")).expect("symlink");
+        let mut out = Outputs::new();
+        out.input(&input).expect("input");
+        for name in ["hard.json", "soft.json", "./sub/../hard.json"] {
+            let err = out.declare(&d.join(name), Kind::Json).expect_err(name);
+            assert!(err.to_string().contains("scene.toml"), "{err}");
+        }
+        out.declare(&d.join("a.json"), Kind::Json).expect("a");
+        let err = out
+            .declare(&d.join("sub/../a.json"), Kind::Json)
+            .expect_err("twice");
+        assert!(err.to_string().contains("another output"), "{err}");
+        // An output declared first, then read as an input.
+        assert!(
+            out.input(&d.join("a.json")).is_ok(),
+            "a.json does not exist yet"
+        );
+        fs::write(d.join("a.json"), "y").expect("write");
+        let mut out = Outputs::new();
+        out.declare(&d.join("a.json"), Kind::Json).expect("a");
+        assert!(out.input(&d.join("a.json")).is_err());
+    }
+
+    #[test]
+    fn names_must_say_the_format_and_only_regular_files_are_replaced() {
+        let d = scratch("kinds");
+        let mut out = Outputs::new();
+        for (name, kind) in [
+            ("x.png", Kind::Exr),
+            ("x", Kind::Exr),
+            ("x.exr", Kind::Png),
+            ("x.exr", Kind::Json),
+            ("x.exr", Kind::Vpl),
+            ("x.toml", Kind::Prep),
+        ] {
+            assert!(
+                out.declare(&d.join(name), kind).is_err(),
+                "{name} as {kind:?}"
+            );
+        }
+        out.declare(&d.join("X.EXR"), Kind::Exr)
+            .expect("upper-case extension");
+        out.declare(&d.join("lights.vpl"), Kind::Vpl).expect("vpl");
+        fs::create_dir(d.join("dir.exr")).expect("mkdir");
+        assert!(out.declare(&d.join("dir.exr"), Kind::Exr).is_err());
+        let err = out
+            .declare(Path::new("/dev/null"), Kind::Vpl)
+            .expect_err("device");
+        assert!(err.to_string().contains("character device"), "{err}");
+        std::os::unix::fs::symlink(d.join("nothing"), d.join("dangling.exr")).expect("symlink");
+        assert!(out.declare(&d.join("dangling.exr"), Kind::Exr).is_err());
+        fs::write(d.join("file"), "").expect("write");
+        assert!(out.declare(&d.join("file/x.exr"), Kind::Exr).is_err());
+    }
+
+    #[test]
+    fn a_symbolic_link_to_a_file_is_followed_and_kept() {
+        let d = scratch("follow");
+        fs::write(d.join("real.json"), "old").expect("write");
+        std::os::unix::fs::symlink(d.join("real.json"), d.join("link.json")).expect("symlink");
+        write_one(&d.join("link.json"), Kind::Json, text("new")).expect("write through link");
+        assert!(fs::symlink_metadata(d.join("link.json"))
+            .expect("meta")
+            .file_type()
+            .is_symlink());
+        assert_eq!(
+            fs::read_to_string(d.join("real.json")).expect("read"),
+            "new"
+        );
+    }
+}
