@@ -63,13 +63,13 @@ impl Kind {
 
     fn label(self) -> &'static str {
         match self {
-            Kind::Exr => "OpenEXR image",
-            Kind::Png => "PNG image",
-            Kind::Json => "JSON file",
-            Kind::Csv => "CSV file",
-            Kind::Markdown => "Markdown report",
-            Kind::Vpl => "VPL file",
-            Kind::Prep => "preparation file",
+            Kind::Exr => "an OpenEXR image",
+            Kind::Png => "a PNG image",
+            Kind::Json => "a JSON file",
+            Kind::Csv => "a CSV file",
+            Kind::Markdown => "a Markdown report",
+            Kind::Vpl => "a VPL file",
+            Kind::Prep => "a preparation file",
         }
     }
 }
@@ -198,34 +198,6 @@ impl Outputs {
         let name = path
             .file_name()
             .ok_or_else(|| refuse(path, "output path has no file name"))?;
-        let ext = Path::new(name)
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        let wanted = kind.extensions();
-        match (&ext, wanted.is_empty()) {
-            (Some(e), false) if wanted.contains(&e.as_str()) => {}
-            (_, false) => {
-                return Err(refuse(
-                    path,
-                    format!(
-                        "the output is a {} and its name must end in .{}",
-                        kind.label(),
-                        wanted[0]
-                    ),
-                ))
-            }
-            (Some(e), true) if FORMAT_EXTENSIONS.contains(&e.as_str()) => {
-                return Err(refuse(
-                    path,
-                    format!(
-                        "the output is a {} but its name says .{e}; choose another name",
-                        kind.label()
-                    ),
-                ))
-            }
-            _ => {}
-        }
-
         let (id, anchor) = match fs::symlink_metadata(path) {
             Ok(_) => {
                 let meta = fs::metadata(path).map_err(|_| {
@@ -257,7 +229,12 @@ impl Outputs {
                     anchor,
                 )
             }
-            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::NotFound | io::ErrorKind::NotADirectory
+                ) =>
+            {
                 // Walk up to the nearest existing ancestor; it must be a directory.
                 let mut rest = vec![name.to_os_string()];
                 let mut dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -327,6 +304,35 @@ impl Outputs {
             }
             Err(e) => return Err(FilmError::io(path, "inspect output path", e)),
         };
+
+        // The name is checked after the path, so that a directory is called one.
+        let ext = Path::new(name)
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let wanted = kind.extensions();
+        match (&ext, wanted.is_empty()) {
+            (Some(e), false) if wanted.contains(&e.as_str()) => {}
+            (_, false) => {
+                return Err(refuse(
+                    path,
+                    format!(
+                        "the output is {} and its name must end in .{}",
+                        kind.label(),
+                        wanted[0]
+                    ),
+                ))
+            }
+            (Some(e), true) if FORMAT_EXTENSIONS.contains(&e.as_str()) => {
+                return Err(refuse(
+                    path,
+                    format!(
+                        "the output is {} but its name says .{e}; choose another name",
+                        kind.label()
+                    ),
+                ))
+            }
+            _ => {}
+        }
 
         if let Some(i) = self.inputs.iter().find(|i| i.same_file(&id)) {
             return Err(clash_with_input(path, &i.shown));
