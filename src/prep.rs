@@ -89,7 +89,8 @@ fn encode_trees(trees: &LightTrees) -> Vec<u8> {
 }
 
 /// Decodes the tree section; every index is checked (children before their parent,
-/// representatives inside the light arrays), so traversal cannot go out of bounds or loop.
+/// representatives inside the light arrays), so traversal cannot go out of bounds or loop,
+/// and every number is finite (intensities and cone angles in range).
 fn decode_trees(b: &[u8], set: &LightSet, path: &Path) -> Result<LightTrees> {
     let bad = |m: String| Error::input(path, None, format!("corrupt light trees: {m}"));
     let mut at = 0usize;
@@ -130,6 +131,17 @@ fn decode_trees(b: &[u8], set: &LightSet, path: &Path) -> Result<LightTrees> {
             let children_ok = n.is_leaf() || ((n.left as usize) < i && (n.right as usize) < i);
             if !children_ok || n.rep as usize >= lights {
                 return Err(bad(format!("node {i} has out-of-range indices")));
+            }
+            // The traversal compares and divides by these: a NaN bound or intensity would
+            // turn into NaN pixels or a refinement order that never settles.
+            let usable = n.min.is_finite()
+                && n.max.is_finite()
+                && n.axis.is_finite()
+                && (0.0..=std::f32::consts::PI).contains(&n.cone_angle)
+                && n.intensity.is_finite()
+                && n.intensity.min_element() >= 0.0;
+            if !usable {
+                return Err(bad(format!("node {i} holds non-finite or negative values")));
             }
             nodes.push(n);
         }

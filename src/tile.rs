@@ -223,25 +223,35 @@ fn read_part(path: &Path) -> Result<Part> {
     let num = |name: &str| -> Result<usize> {
         let v = field(name)?;
         v.parse()
-            .map_err(|_| bad(format!("`{name}` is `{v}`, not a number")))
+            .map_err(|_| bad(format!("`{name}` is {v:?}, not a number")))
     };
     let (k, n) = (num(keys::K)?, num(keys::N)?);
     let full_text = field(keys::FULL)?;
     let full = full_text
         .split_once('x')
-        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
-        .ok_or_else(|| bad(format!("`{}` is `{full_text}`", keys::FULL)))?;
+        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+        .ok_or_else(|| bad(format!("`{}` is {full_text:?}", keys::FULL)))?;
     let region_text = field(keys::REGION)?;
     let r: Vec<usize> = region_text
         .split(',')
         .map(|v| v.parse())
         .collect::<std::result::Result<_, _>>()
-        .map_err(|_| bad(format!("`{}` is `{region_text}`", keys::REGION)))?;
+        .map_err(|_| bad(format!("`{}` is {region_text:?}", keys::REGION)))?;
     let [x0, y0, x1, y1] = r[..] else {
-        return Err(bad(format!("`{}` is `{region_text}`", keys::REGION)));
+        return Err(bad(format!("`{}` is {region_text:?}", keys::REGION)));
     };
     if n == 0 || k >= n || x0 > x1 || y0 > y1 {
         return Err(bad(format!("part {k}/{n}, region {region_text}")));
+    }
+    // The counts size the merge's buffers: a corrupt header must not demand terabytes.
+    let (w, h) = full;
+    if w == 0 || h == 0 || w.checked_mul(h).is_none_or(|p| p > film::MAX_READ_PIXELS) {
+        return Err(bad(format!("`{}` is `{full_text}`", keys::FULL)));
+    }
+    if n > h || x1 > w || y1 > h {
+        return Err(bad(format!(
+            "part {k}/{n}, region {region_text} of a {w}x{h} image"
+        )));
     }
     Ok(Part {
         path: path.to_path_buf(),
@@ -283,10 +293,12 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
         for name in MUST_AGREE {
             let (a, b) = (get(&p.meta, name), get(&p0.meta, name));
             if a != b {
+                // Values are shown escaped: they may hold any text, newlines included.
+                let show = |v: Option<&str>| v.map_or("missing".to_string(), |v| format!("{v:?}"));
                 return Err(clash(format!(
                     "different {name} ({} vs {})",
-                    a.unwrap_or("missing"),
-                    b.unwrap_or("missing")
+                    show(a),
+                    show(b)
                 )));
             }
         }

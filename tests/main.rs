@@ -14,6 +14,7 @@ mod matrix;
 mod mdlc;
 mod media;
 mod motion;
+mod mutation;
 mod properties;
 mod reconstruct;
 mod solvers;

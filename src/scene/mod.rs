@@ -212,6 +212,16 @@ pub struct SurfacePoint {
     pub triangle: u32,
 }
 
+/// Largest coordinate magnitude of a vertex or light position. Embree refuses vertices
+/// beyond about 1.8e18, and past ~1e19 the scene diagonal (from which every ray offset is
+/// derived) overflows to infinity; 1e18 keeps both safe with room for motion and scale.
+pub const MAX_COORD: f32 = 1e18;
+
+/// Whether `p` is finite and within [`MAX_COORD`] on every axis.
+pub fn within_range(p: Vec3) -> bool {
+    p.is_finite() && p.abs().max_element() <= MAX_COORD
+}
+
 /// Directional VPLs an environment light becomes when `[vpl] env_count` is not given.
 pub const DEFAULT_ENV_VPLS: usize = 1024;
 
@@ -376,8 +386,11 @@ impl Scene {
             ("position", pos, &c.position),
             ("target", target, &c.target),
         ] {
-            if !v.is_finite() {
-                return Err(check.error(at, format!("camera.{name} must be finite, got {v}")));
+            if !within_range(v) {
+                return Err(check.error(
+                    at,
+                    format!("camera.{name} must be finite and within ±{MAX_COORD:e}, got {v}"),
+                ));
             }
         }
         if !up.is_finite() {
@@ -458,6 +471,16 @@ impl Scene {
             Some(sh) if !moving.is_empty() => Some(motion::build(sh, &data.positions, &moving)),
             _ => None,
         };
+        if let Some(m) = &scene_motion {
+            if !m.positions.iter().all(|&p| within_range(p)) {
+                let at = desc.mesh.iter().find_map(|m| m.motion.as_ref());
+                return Err(Error::input(
+                    path,
+                    at.map(|md| line_of(text, md.span().start)),
+                    format!("mesh.motion moves a vertex beyond ±{MAX_COORD:e}"),
+                ));
+            }
+        }
 
         // Analytic lights.
         let mut point_lights = Vec::new();
@@ -519,6 +542,14 @@ impl Scene {
                             ))
                         }
                     };
+                    // Scaled radiance, or its integral over the sphere, can overflow even
+                    // when every texel is finite.
+                    if !env.integral().is_finite() {
+                        return Err(check.error(
+                            l,
+                            "environment: radiance times scale overflows (too bright)",
+                        ));
+                    }
                     environment = Some(env);
                 }
                 &LightDesc::SunSky {
@@ -560,7 +591,11 @@ impl Scene {
                     let sky = crate::light::sky::Sky::new(sun, t);
                     let (w, h) = (256, 128);
                     let texels = sky.tabulate(w, h).into_iter().map(|c| c * ks).collect();
-                    environment = Some(Environment::new(w, h, texels, 0.0, env_count));
+                    let env = Environment::new(w, h, texels, 0.0, env_count);
+                    if !env.integral().is_finite() {
+                        return Err(check.error(l, "sun_sky: sky_scale overflows (too bright)"));
+                    }
+                    environment = Some(env);
                     if sun.y > 0.0 && kn > 0.0 {
                         for v in crate::light::sky::sun_vpls(
                             sun,
@@ -590,10 +625,10 @@ impl Scene {
                             check.error(l, "spot light: direction must be finite and non-zero")
                         );
                     };
-                    if !p.is_finite() || !i.is_finite() || i.min_element() < 0.0 {
+                    if !within_range(p) || !i.is_finite() || i.min_element() < 0.0 {
                         return Err(check.error(
                             l,
-                            "spot light: position must be finite and intensity finite and >= 0",
+                            "spot light: position must be finite (within ±1e18) and intensity finite and >= 0",
                         ));
                     }
                     if !(outer.is_finite()
@@ -621,10 +656,10 @@ impl Scene {
                     intensity,
                 } => {
                     let (p, i) = (Vec3::from(position), Rgb::from(intensity));
-                    if !p.is_finite() || !i.is_finite() || i.min_element() < 0.0 {
+                    if !within_range(p) || !i.is_finite() || i.min_element() < 0.0 {
                         return Err(check.error(
                             l,
-                            "point light: position must be finite and intensity finite and >= 0",
+                            "point light: position must be finite (within ±1e18) and intensity finite and >= 0",
                         ));
                     }
                     point_lights.push(PointLight {

@@ -53,8 +53,13 @@ impl MeshData {
         // which file each material came from.
         let mtl_of: RefCell<HashMap<String, PathBuf>> = RefCell::default();
         let failed_mtl: RefCell<Option<PathBuf>> = RefCell::default();
+        let short_colour: RefCell<Option<Error>> = RefCell::default();
         let loader = |p: &Path| {
             let full = dir.join(p);
+            if let Some(e) = short_colour_line(&full) {
+                *short_colour.borrow_mut() = Some(e);
+                return Err(tobj::LoadError::MaterialParseError);
+            }
             let r = tobj::load_mtl(&full);
             match &r {
                 Ok((ms, _)) => {
@@ -71,6 +76,9 @@ impl MeshData {
             .map_err(|e| Error::input(path, None, format!("cannot open OBJ: {e}")))?;
         let (models, mats) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &opts, loader)
             .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
+        if let Some(e) = short_colour.into_inner() {
+            return Err(e);
+        }
         let mats = mats.map_err(|e| match failed_mtl.borrow().as_ref() {
             Some(mtl) if mtl.is_file() => Error::input(mtl, None, format!("cannot parse MTL: {e}")),
             Some(mtl) => Error::input(
@@ -108,11 +116,14 @@ impl MeshData {
                     return Err(non_finite_vertex(path, vertex_count + k));
                 }
                 let v = v * place.scale + place.translate;
-                if !v.is_finite() {
+                if !super::within_range(v) {
                     return Err(Error::input(
                         path,
                         None,
-                        "vertex is not finite after scale/translate",
+                        format!(
+                            "a vertex is not finite or beyond ±{:e} after scale/translate",
+                            super::MAX_COORD
+                        ),
                     ));
                 }
                 self.positions.push(v);
@@ -273,6 +284,26 @@ impl MeshData {
         self.texture_ids.insert(path.to_path_buf(), id);
         Ok(id)
     }
+}
+
+/// The first `Ka`/`Kd`/`Ks`/`Ke` line of the MTL file at `path` with fewer than three
+/// values, as an error naming its line: tobj 4.0 panics on such a line instead of
+/// reporting it, so it is caught before tobj reads the file. `None` when every colour
+/// line is complete or the file cannot be read (tobj then reports that itself).
+fn short_colour_line(path: &Path) -> Option<Error> {
+    let text = std::fs::read(path).ok()?;
+    let text = String::from_utf8_lossy(&text);
+    text.lines().enumerate().find_map(|(i, l)| {
+        let mut words = l.split_whitespace();
+        let key = words.next()?;
+        (matches!(key, "Ka" | "Kd" | "Ks" | "Ke") && words.count() < 3).then(|| {
+            Error::input(
+                path,
+                Some(i + 1),
+                format!("{key} needs three values (r g b)"),
+            )
+        })
+    })
 }
 
 /// Finds the line of the first non-finite vertex (tobj gives no line numbers, and
