@@ -327,3 +327,33 @@ fn vpl_file_with_invalid_values_is_refused() {
         );
     }
 }
+
+/// An unknown key inside an array-of-tables entry (`[[light]]`, `[[mesh]]`, `[[medium]]`,
+/// `[mesh.motion]`) is reported at the key's own line, not at the table's header.
+#[test]
+fn unknown_key_in_a_table_array_names_its_own_line() {
+    use manylight::scene::{Overrides, Scene};
+    let dir = scratch("unknown_key_lines");
+    cornell_obj(&dir);
+    let scene = dir.join("scene.toml");
+    let mesh = "[[mesh]]\nfile = \"CornellBox-Original.obj\"\n";
+    let light = "[[light]]\ntype = \"point\"\nposition = [0.0, 1.5, 0.0]\n";
+    // The camera takes lines 1-7; each case's unknown key sits at `line`.
+    let cases = [
+        (format!("{CAMERA}{mesh}{light}intensity = [1.0, 1.0, 1.0]\ncolour = 3\n"), "colour", 14),
+        (format!("{CAMERA}{light}intensity = [1.0, 1.0, 1.0]\n\n[[light]]\ntype = \"spot\"\nposition = [0.0, 1.5, 0.0]\ndirection = [0.0, -1.0, 0.0]\n  \"wattage\" = 3\nintensity = [1.0, 1.0, 1.0]\n"), "wattage", 17),
+        (format!("{CAMERA}{mesh}scale = 2.0\nrotate = 3\n"), "rotate", 11),
+        (format!("{CAMERA}[[medium]]\nsigma_a = 0.1\nsigma_s = 0.1\ndensity = 1\n"), "density", 11),
+        (format!("{CAMERA}shutter = [0.0, 1.0]\n{mesh}[mesh.motion]\ntranslate = [0.0, 0.0, 1.0]\nspeed = 3\n"), "speed", 13),
+    ];
+    for (text, key, line) in cases {
+        let err = match Scene::load_str(&scene, text.clone(), &Overrides::default()) {
+            Ok(_) => panic!("{key}: accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            err.contains(&format!("scene.toml:{line}:")) && err.contains(key),
+            "{key}: expected line {line}: {err}\n{text}"
+        );
+    }
+}

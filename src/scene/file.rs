@@ -234,11 +234,66 @@ pub fn parse_str(path: &Path, text: String) -> Result<(SceneFile, String)> {
     match toml::from_str::<SceneFile>(&text) {
         Ok(f) => Ok((f, text)),
         Err(e) => {
-            let line = e.span().map(|s| line_of(&text, s.start));
             let msg = e.message().trim().replace('\n', " ");
+            let line = e.span().map(|s| {
+                unknown_key(&msg)
+                    .and_then(|key| key_line(&text, s.clone(), key))
+                    .unwrap_or_else(|| line_of(&text, s.start))
+            });
             Err(Error::input(path, line, msg))
         }
     }
+}
+
+/// The key of serde's "unknown field `key`, expected …" message.
+fn unknown_key(msg: &str) -> Option<&str> {
+    let rest = msg.strip_prefix("unknown field `")?;
+    rest.split_once('`').map(|(key, _)| key)
+}
+
+/// The line of `key = …` in the table that `span` points at. Serde reports an unknown
+/// field of an array-of-tables entry (and of an internally tagged one such as
+/// `[[light]]`) with the span of a table header, not of the key, and not always of the
+/// entry that holds it, so the key is looked up from the span's first line through the
+/// following entries of the same array (and their sub-tables), up to the next other
+/// header past the span. The first match is taken: an earlier entry where the same key
+/// is valid would be named instead (rare: the fields of the entry kinds barely overlap).
+fn key_line(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
+    let first = line_of(text, span.start);
+    let mut offset = 0;
+    let mut header: Option<String> = None;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        let start = offset;
+        offset += l.len();
+        if i + 1 < first {
+            continue;
+        }
+        let t = l.trim_start();
+        if t.starts_with('[') {
+            let name = t.trim_matches(|c: char| c == '[' || c == ']' || c.is_whitespace());
+            let name = name
+                .split('#')
+                .next()
+                .unwrap_or("")
+                .trim_end_matches([']', ' ']);
+            let base = name.split('.').next().unwrap_or("").to_string();
+            match &header {
+                None => header = Some(base),
+                Some(h) if *h == base => {}
+                Some(_) if start >= span.end => return None,
+                Some(_) => {}
+            }
+        }
+        let name = t
+            .strip_prefix('"')
+            .and_then(|r| r.strip_prefix(key)?.strip_prefix('"'))
+            .or_else(|| t.strip_prefix('\'')?.strip_prefix(key)?.strip_prefix('\''))
+            .or_else(|| t.strip_prefix(key));
+        if name.is_some_and(|r| r.trim_start().starts_with('=')) {
+            return Some(i + 1);
+        }
+    }
+    None
 }
 
 /// Reports value errors at the line of the offending key.
