@@ -1,7 +1,8 @@
 //! `manylight`: parse → validate → run → print the error chain → exit code
 //! (0 success, 2 bad input or usage, 1 anything else).
 
-use clap::Parser;
+use clap::error::ErrorKind;
+use clap::{CommandFactory, Parser};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use manylight::cli::{BackendArg, Cli, Command, RenderArgs, SweepArgs};
 use manylight::error::{Error, Result};
@@ -25,7 +26,34 @@ use std::process::ExitCode;
 const MAX_MATRIX_DIM: usize = 1 << 20;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // `--help`, `--version`, and help for a bare `manylight`, are printed as clap has them.
+        Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        // Any other flag error is one line, like every other usage error, with a pointer
+        // to the help of the subcommand it was given to (clap's usage block would bury it).
+        Err(e) => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or_default();
+            let cmd = Cli::command();
+            let sub = std::env::args().skip(1).find(|a| {
+                cmd.get_subcommands()
+                    .any(|s| s.get_name() == a || s.get_all_aliases().any(|n| n == a))
+            });
+            let help = sub.map_or("manylight --help".to_string(), |s| {
+                format!("manylight {s} --help")
+            });
+            eprintln!(
+                "manylight: error: {} (see '{help}')",
+                first.strip_prefix("error: ").unwrap_or(first)
+            );
+            return ExitCode::from(2);
+        }
+    };
     if let Some(n) = cli.threads {
         if let Err(e) = manylight::pool::init(n) {
             eprintln!("manylight: {e}");

@@ -365,3 +365,56 @@ fn diff_rejects_nan_and_size_mismatch() {
         String::from_utf8_lossy(&res.stderr)
     );
 }
+
+/// A flag clap cannot parse is one line with a pointer to the subcommand's help (exit 2),
+/// not clap's usage block; `--help` and `--version` still print and exit 0.
+#[test]
+fn flag_errors_are_one_line_with_a_hint() {
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    for (args, needle) in [
+        (vec!["render", "--no-such-flag"], "--no-such-flag"),
+        (vec!["render", "SCENE", "--method", "nosuch"], "nosuch"),
+        (vec!["render", "SCENE", "--width", "wide"], "wide"),
+        (vec!["nosuchcommand"], "nosuchcommand"),
+    ] {
+        let args: Vec<std::ffi::OsString> = args
+            .iter()
+            .map(|a| {
+                if *a == "SCENE" {
+                    scene.clone().into_os_string()
+                } else {
+                    a.into()
+                }
+            })
+            .collect();
+        let res = manylight().args(&args).output().expect("run");
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert_eq!(res.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("manylight: error: ") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(
+            !err.contains("error: error") && !err.contains("Usage"),
+            "{args:?}: {err}"
+        );
+        let hint = if args[0] == "render" {
+            "(see 'manylight render --help')"
+        } else {
+            "(see 'manylight --help')"
+        };
+        assert!(err.contains(hint), "{args:?}: {err}");
+    }
+    for flag in ["--help", "--version"] {
+        let res = manylight().arg(flag).output().expect("run");
+        assert_eq!(res.status.code(), Some(0), "{flag}");
+        assert!(!res.stdout.is_empty(), "{flag}");
+    }
+    let res = manylight()
+        .args(["render", "--help"])
+        .output()
+        .expect("run");
+    assert_eq!(res.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&res.stdout).contains("--method"));
+}
