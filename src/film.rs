@@ -287,7 +287,13 @@ pub fn read_exr(path: &Path) -> Result<Film, FilmError> {
         .map(|c| text_to_string(&c.name))
         .collect();
     let (w, h) = (header.layer_size.width(), header.layer_size.height());
-    if w.checked_mul(h).is_none_or(|n| n > MAX_READ_PIXELS) {
+    // The film is allocated from the header before any pixel is read, so a tiny corrupt
+    // file could demand gigabytes. No OpenEXR compression packs three channels of even
+    // f16 samples (6 bytes a pixel) into less than 1/1032 of their size (deflate's limit),
+    // so more than 1024 pixels per byte of file cannot be a real image.
+    let file_len = fs::metadata(path).map_or(u64::MAX, |m| m.len());
+    let plausible = |n: usize| n <= MAX_READ_PIXELS && (n as u64) <= file_len.saturating_mul(1024);
+    if w.checked_mul(h).is_none_or(|n| !plausible(n)) {
         return Err(FilmError::invalid(
             path,
             format!("{w}×{h} pixels is implausibly large"),

@@ -1300,3 +1300,21 @@ fn prep_with_non_finite_tree_node_is_refused() {
     std::fs::write(&path, &b).expect("write");
     assert_names(manylight::prep::load(&path, &scene), "p.prep", "node 0");
 }
+
+/// A 600-byte EXR (found by `exr_mutations`) whose header claims millions of pixels made
+/// the reader allocate and clear gigabytes before finding the data missing (seconds a file).
+#[test]
+fn exr_header_claiming_more_pixels_than_its_file_can_hold_is_refused() {
+    let path = repo().join("tests/data/corrupt_huge_window.exr");
+    let t = Instant::now();
+    let r = film::read_exr(&path);
+    let elapsed = t.elapsed();
+    assert!(
+        r.as_ref()
+            .err()
+            .is_some_and(|e| e.to_string().contains("corrupt_huge_window.exr")),
+        "{:?}",
+        r.map(|f| (f.width, f.height))
+    );
+    assert!(elapsed < Duration::from_millis(500), "{elapsed:?}");
+}
