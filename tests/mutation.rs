@@ -232,7 +232,7 @@ fn mutate_once(rng: &mut Rng, data: &mut Vec<u8>, others: &[Vec<u8>], dict: &[&s
             };
             data.splice(at..cut, other[s..e].iter().copied());
         }
-        6 | 7 | 8 => {
+        6..=8 => {
             let nums = numbers(data);
             if nums.is_empty() {
                 return mutate_once(rng, data, others, dict, binary);
@@ -501,11 +501,13 @@ fn check_scene(s: &Scene) -> Oracle {
         }
     }
     for l in &s.spot_lights {
-        if !(fin(l.position) && fin(l.direction) && fin(l.intensity))
-            || !l.cos_inner.is_finite()
-            || !l.cos_outer.is_finite()
-            || !fin(l.power())
-        {
+        let usable = fin(l.position)
+            && fin(l.direction)
+            && fin(l.intensity)
+            && l.cos_inner.is_finite()
+            && l.cos_outer.is_finite()
+            && fin(l.power());
+        if !usable {
             return Err("spot light not finite".into());
         }
     }
