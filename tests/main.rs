@@ -14,6 +14,7 @@ mod matrix;
 mod mdlc;
 mod media;
 mod motion;
+mod mutation;
 mod outputs;
 mod properties;
 mod reconstruct;
