@@ -86,8 +86,24 @@ pub fn effects(scene: &Scene, spp: usize) -> Vec<&'static str> {
 }
 
 /// Builds the visibility backend for `scene`.
+/// A vertex the backend refuses is reported against its mesh file and the scene file.
 pub fn build_backend(scene: &Scene, kind: BackendKind) -> Result<Box<dyn Visibility>> {
-    Ok(visibility::build(kind, scene.geometry())?)
+    visibility::build(kind, scene.geometry()).map_err(|e| match e {
+        visibility::BackendError::Vertex { index, .. } => match scene.vertex_source(index) {
+            Some((mesh, local)) => crate::error::Error::input(
+                mesh,
+                None,
+                format!(
+                    "{} (vertex {} of this file, loaded by {})",
+                    e,
+                    local + 1,
+                    scene.path.display()
+                ),
+            ),
+            None => crate::error::Error::input(&scene.path, None, e.to_string()),
+        },
+        e => e.into(),
+    })
 }
 
 /// Generates or loads the VPLs.

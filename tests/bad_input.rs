@@ -357,3 +357,44 @@ fn unknown_key_in_a_table_array_names_its_own_line() {
         );
     }
 }
+
+/// A vertex a visibility backend refuses is reported against its own mesh file (with its
+/// index in that file) and the scene file that loaded it. The loader refuses such
+/// coordinates already, so the vertex is changed after loading.
+#[test]
+fn backend_refusal_names_the_mesh_file_and_the_scene_file() {
+    use manylight::render::build_backend;
+    use manylight::scene::{Overrides, Scene};
+    let dir = scratch("backend_vertex");
+    cornell_obj(&dir);
+    write(
+        &dir,
+        "quad.obj",
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
+    );
+    let text = format!("{}[[mesh]]\nfile = \"quad.obj\"\n", scene_text());
+    write(&dir, "scene.toml", &text);
+    let scene = Scene::load(&dir.join("scene.toml"), &Overrides::default()).expect("load");
+    let first_quad = scene.positions.len() - 4;
+    for (index, file, local) in [
+        (first_quad + 2, "quad.obj", 3),
+        (5, "CornellBox-Original.obj", 6),
+    ] {
+        for kind in crate::common::backends() {
+            let mut bad =
+                Scene::load(&dir.join("scene.toml"), &Overrides::default()).expect("load");
+            bad.positions[index] = glam::Vec3::new(0.0, 3e19, 0.0);
+            let err = build_backend(&bad, kind)
+                .err()
+                .expect("refused")
+                .to_string();
+            assert!(err.contains(file), "{kind:?}: {err}");
+            assert!(err.contains("scene.toml"), "{kind:?}: {err}");
+            assert!(
+                err.contains(&format!("vertex {local} of this file")),
+                "{kind:?}: {err}"
+            );
+        }
+    }
+    assert!(build_backend(&scene, crate::common::fast_backend()).is_ok());
+}

@@ -201,6 +201,8 @@ pub struct Scene {
     /// Every file the scene was read from: the scene file, meshes, MTL libraries, textures
     /// and environment maps (outputs must never be one of them).
     pub inputs: Vec<PathBuf>,
+    /// Each mesh file with the index of its first vertex in `positions`.
+    pub mesh_files: Vec<(PathBuf, usize)>,
 }
 
 /// The surface at a ray hit.
@@ -878,7 +880,17 @@ impl Scene {
             medium: None,
             motion: None,
             inputs: std::iter::once(path.clone()).chain(data.files).collect(),
+            mesh_files: data.mesh_files,
         }
+    }
+
+    /// The mesh file vertex `index` of `positions` came from, with its index in that file.
+    pub fn vertex_source(&self, index: usize) -> Option<(&Path, usize)> {
+        let k = self
+            .mesh_files
+            .partition_point(|(_, first)| *first <= index);
+        let (path, first) = self.mesh_files.get(k.checked_sub(1)?)?;
+        Some((path.as_path(), index - first))
     }
 
     /// The geometry for a visibility backend.

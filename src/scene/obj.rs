@@ -29,6 +29,8 @@ pub struct MeshData {
     texture_ids: HashMap<PathBuf, u32>,
     /// The files read: OBJ, MTL and texture paths, in reading order.
     pub files: Vec<PathBuf>,
+    /// Each OBJ file with the index of its first vertex in `positions`, in loading order.
+    pub mesh_files: Vec<(PathBuf, usize)>,
 }
 
 /// A placement applied to a mesh on load: `p' = p·scale + translate`.
@@ -92,6 +94,8 @@ impl MeshData {
         })?;
         let mtl_of = mtl_of.into_inner();
         self.files.push(path.to_path_buf());
+        self.mesh_files
+            .push((path.to_path_buf(), self.positions.len()));
         for mtl in mtl_of.values() {
             if !self.files.contains(mtl) {
                 self.files.push(mtl.clone());

@@ -199,10 +199,40 @@ pub enum BackendError {
     EmbreeUnavailable,
     #[error("embree: {0}")]
     Embree(String),
+    /// Vertex `index` of the geometry is not finite or beyond [`MAX_VERTEX_COORD`] (at
+    /// some time step when `moving`).
+    #[error("vertex {index} is not finite or beyond ±{MAX_VERTEX_COORD:e}{}", if *moving { " at some time step" } else { "" })]
+    Vertex { index: usize, moving: bool },
+}
+
+/// The largest vertex coordinate any backend accepts: Embree's `FLT_LARGE` (1.844e18),
+/// beyond which its ray-triangle arithmetic loses all precision.
+pub const MAX_VERTEX_COORD: f32 = 1.844e18;
+
+/// The first vertex (`index`, `moving`) no backend can hold, if any.
+fn check_vertices(geom: &Geometry<'_>) -> Result<(), BackendError> {
+    let bad = |p: &Vec3| !p.is_finite() || p.abs().max_element() > MAX_VERTEX_COORD;
+    if let Some(index) = geom.positions.iter().position(bad) {
+        return Err(BackendError::Vertex {
+            index,
+            moving: false,
+        });
+    }
+    if let Some(m) = geom.motion {
+        let n = geom.positions.len().max(1);
+        if let Some(i) = m.positions.iter().position(bad) {
+            return Err(BackendError::Vertex {
+                index: i % n,
+                moving: true,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Builds the acceleration structure of `kind` over `geom`.
 pub fn build(kind: BackendKind, geom: Geometry<'_>) -> Result<Box<dyn Visibility>, BackendError> {
+    check_vertices(&geom)?;
     match kind {
         BackendKind::Brute => Ok(Box::new(brute::BruteVisibility::new(geom))),
         BackendKind::Bvh => Ok(Box::new(bvh::BvhVisibility::new(geom))),
