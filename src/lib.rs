@@ -65,6 +65,7 @@ pub mod error;
 pub mod film;
 pub mod gather;
 pub mod light;
+pub mod limits;
 pub mod math;
 pub mod memory;
 pub mod plot;

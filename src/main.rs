@@ -125,36 +125,18 @@ fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
     pb
 }
 
-/// Checks the render flags `render` and `sweep` share.
-fn check_render_flags(
-    spp: usize,
-    width: Option<usize>,
-    height: Option<usize>,
-    clamp: Option<f32>,
-) -> Result<()> {
+/// Checks the render flag `render` and `sweep` share that the scene file has no key for;
+/// the overrides of scene-file values (`--width`, `--vpls`, `--bounces`, `--clamp`, …) are
+/// held to the file's own limits by [`Scene::load`].
+fn check_spp(spp: usize) -> Result<()> {
     if spp == 0 {
         return Err(Error::Usage("--spp must be at least 1".into()));
-    }
-    for (name, v) in [("--width", width), ("--height", height)] {
-        if v == Some(0) || v.is_some_and(|v| v > 65_536) {
-            return Err(Error::Usage(format!("{name} must be in 1..=65536")));
-        }
-    }
-    if let Some(c) = clamp {
-        if !(c.is_finite() && c > 0.0) {
-            return Err(Error::Usage("--clamp must be finite and > 0".into()));
-        }
     }
     Ok(())
 }
 
 fn run_render(a: &RenderArgs) -> Result<()> {
-    check_render_flags(
-        a.spp,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
+    check_spp(a.spp)?;
     if !a.exposure.is_finite() {
         return Err(Error::Usage("--exposure must be finite".into()));
     }
@@ -500,12 +482,6 @@ fn run_render(a: &RenderArgs) -> Result<()> {
 }
 
 fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
-    check_render_flags(
-        1,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
     let backend = backend_kind(a.backend, a.quiet)?;
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
@@ -617,12 +593,7 @@ fn parse_values(text: &str) -> Result<(SolverKind, Vec<f64>)> {
 }
 
 fn run_sweep(a: &SweepArgs) -> Result<()> {
-    check_render_flags(
-        a.spp,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
+    check_spp(a.spp)?;
     if a.methods.is_empty() {
         return Err(Error::Usage("--methods is empty".into()));
     }
@@ -871,6 +842,11 @@ fn run_diff(
     error_image: Option<&Path>,
     scale: f32,
 ) -> Result<()> {
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::Usage(format!(
+            "--error-scale must be finite and > 0, got {scale}"
+        )));
+    }
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {

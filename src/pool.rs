@@ -1,7 +1,16 @@
 //! The rayon worker pool.
 
-/// Builds the global pool with `threads` workers (0 = one per core).
+use crate::limits::MAX_THREADS;
+
+/// Builds the global pool with `threads` workers (0 = one per core), refusing more than
+/// [`MAX_THREADS`]: rayon starts every worker at once, so an absurd count would exhaust
+/// the process's threads or memory before any work begins.
 pub fn init(threads: usize) -> Result<(), String> {
+    if threads > MAX_THREADS {
+        return Err(format!(
+            "--threads must be in 0..={MAX_THREADS} (0 = one per core), got {threads}"
+        ));
+    }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()

@@ -333,6 +333,15 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
     let mut out = Film::new(w, h);
     for p in &parts {
         let f = film::read_exr(&p.path)?;
+        // A NaN or infinite pixel of one part would pass silently into the merged image.
+        let bad = f.count_nonfinite();
+        if bad > 0 {
+            return Err(Error::input(
+                &p.path,
+                None,
+                format!("{bad} pixels are NaN or infinite; refusing to merge"),
+            ));
+        }
         let r = p.region;
         if (f.width, f.height) != (r.width(), r.height()) {
             return Err(Error::input(

@@ -10,6 +10,7 @@ mod environment;
 mod hard_cases;
 mod importance_cache;
 mod lightcuts;
+mod limits;
 mod matrix;
 mod mdlc;
 mod media;

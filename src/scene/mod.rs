@@ -320,6 +320,33 @@ fn load_environment_map(path: &Path) -> Result<(usize, usize, Vec<Rgb>)> {
     Ok((w, h, texels))
 }
 
+/// The final value of an integer setting the command line may override: the flag's value
+/// when given, else the scene file's, held to one `range` whatever the source (the ranges
+/// are [`crate::limits`]'s). A refusal names the flag, or the file and line of the key.
+fn setting<T: TryInto<i64> + Copy + std::fmt::Display>(
+    check: &Checker<'_>,
+    (flag, flag_name): (Option<T>, &str),
+    (key, key_name): (&toml::Spanned<i64>, &str),
+    range: std::ops::RangeInclusive<i64>,
+) -> Result<i64> {
+    let (lo, hi) = (range.start(), range.end());
+    match flag {
+        Some(f) => f
+            .try_into()
+            .ok()
+            .filter(|n| range.contains(n))
+            .ok_or_else(|| Error::Usage(format!("{flag_name} must be in {lo}..={hi}, got {f}"))),
+        None => {
+            let n = *key.get_ref();
+            if range.contains(&n) {
+                Ok(n)
+            } else {
+                Err(check.error(key, format!("{key_name} must be in {lo}..={hi}, got {n}")))
+            }
+        }
+    }
+}
+
 impl Scene {
     /// Loads `path` and applies command-line overrides; every problem is an
     /// [`Error::Input`] naming the file and, where known, the line.
@@ -346,20 +373,20 @@ impl Scene {
 
         // Camera.
         let c = &desc.camera;
-        let dim = |v: &toml::Spanned<i64>, name: &str| -> Result<usize> {
-            match *v.get_ref() {
-                n @ 1..=65_536 => Ok(n as usize),
-                n => Err(check.error(v, format!("camera.{name} must be in 1..=65536, got {n}"))),
-            }
-        };
-        let width = match ov.width {
-            Some(w) => w,
-            None => dim(&c.width, "width")?,
-        };
-        let height = match ov.height {
-            Some(h) => h,
-            None => dim(&c.height, "height")?,
-        };
+        let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let width = setting(
+            &check,
+            (ov.width, "--width"),
+            (&c.width, "camera.width"),
+            dims.clone(),
+        )?;
+        let height = setting(
+            &check,
+            (ov.height, "--height"),
+            (&c.height, "camera.height"),
+            dims,
+        )?;
+        let (width, height) = (width as usize, height as usize);
         let fov = *c.fov_y.get_ref();
         if !(fov > 0.0 && fov < 180.0) {
             return Err(check.error(
@@ -659,25 +686,25 @@ impl Scene {
 
         // VPL settings.
         let v = &desc.vpl;
-        let count = match (ov.vpls, *v.count.get_ref()) {
-            (Some(n), _) => n,
-            (None, n) if n >= 0 => n as usize,
-            (None, n) => {
-                return Err(check.error(&v.count, format!("vpl.count must be >= 0, got {n}")))
-            }
-        };
-        let max_bounces = match (ov.bounces, *v.max_bounces.get_ref()) {
-            (Some(b), _) => b,
-            (None, b @ 0..=1000) => b as u32,
-            (None, b) => {
-                return Err(check.error(
-                    &v.max_bounces,
-                    format!("vpl.max_bounces must be in 0..=1000, got {b}"),
-                ))
-            }
-        };
+        let count = setting(
+            &check,
+            (ov.vpls, "--vpls"),
+            (&v.count, "vpl.count"),
+            0..=crate::limits::MAX_VPLS as i64,
+        )? as usize;
+        let max_bounces = setting(
+            &check,
+            (ov.bounces, "--bounces"),
+            (&v.max_bounces, "vpl.max_bounces"),
+            0..=i64::from(crate::limits::MAX_BOUNCES),
+        )? as u32;
         let clamp = match (ov.clamp, &v.clamp) {
-            (Some(c), _) => Some(c),
+            (Some(c), _) if c.is_finite() && c > 0.0 => Some(c),
+            (Some(c), _) => {
+                return Err(Error::Usage(format!(
+                    "--clamp must be finite and > 0, got {c}"
+                )))
+            }
             (None, Some(c)) if *c.get_ref() > 0.0 && c.get_ref().is_finite() => Some(*c.get_ref()),
             (None, Some(c)) => return Err(check.error(c, "vpl.clamp must be finite and > 0")),
             (None, None) => None,

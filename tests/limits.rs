@@ -1,0 +1,220 @@
+//! One set of limits whatever the source: the command line is held to the scene file's
+//! bounds, every command checks memory before it allocates, inputs that are not regular
+//! files are refused, and finite input too large to render without overflow is refused at
+//! load. Each failure is one line naming the file or flag, exit code 2, no panic.
+
+use crate::cli::{cornell_obj, manylight, scratch, CAMERA};
+use crate::common::RunOk;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Runs `cmd`, killing it (and failing the test) after `secs` seconds, so a command that
+/// hangs on its input or allocates without end fails instead of blocking the suite.
+fn run_bounded(cmd: &mut Command, secs: u64) -> Output {
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > Duration::from_secs(secs) {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!(
+                "still running after {secs} s; stderr: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Checks a refusal: exit code 2, no panic, exactly one error line, which contains every
+/// string of `names`. Returns that line.
+fn refused(what: &str, out: &Output, names: &[&str]) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{what}: exit code; stderr: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{what}: panicked: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.contains("note:")).collect();
+    assert_eq!(lines.len(), 1, "{what}: expected one error line: {stderr}");
+    for n in names {
+        assert!(lines[0].contains(n), "{what}: does not name {n}: {stderr}");
+    }
+    lines[0].to_string()
+}
+
+/// A directory holding the Cornell box and a 16×16 scene of it with 50 VPLs.
+fn cornell_scene(test: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(test);
+    cornell_obj(&dir);
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 50\n"),
+    )
+    .expect("write scene");
+    (dir, scene)
+}
+
+fn render(scene: &Path, out: &Path, extra: &[&str]) -> Output {
+    run_bounded(
+        manylight()
+            .arg("render")
+            .arg(scene)
+            .arg("--out")
+            .arg(out)
+            .args(extra),
+        60,
+    )
+}
+
+#[test]
+fn command_line_overrides_are_held_to_the_scene_files_limits() {
+    let (dir, scene) = cornell_scene("limits_overrides");
+    let out = dir.join("out.exr");
+    for (flag, value, name) in [
+        ("--bounces", "1000000", "--bounces must be in 0..=1000"),
+        ("--width", "100000", "--width must be in 1..=65536"),
+        ("--height", "0", "--height must be in 1..=65536"),
+        ("--vpls", "1000000000", "--vpls must be in 0..=100000000"),
+        ("--clamp", "inf", "--clamp must be finite and > 0"),
+    ] {
+        let res = render(&scene, &out, &[flag, value]);
+        refused(flag, &res, &[name]);
+        assert!(!out.exists());
+    }
+    // `prepare` and `pathtrace` take the same overrides and the same limits.
+    let prep = dir.join("p.bin");
+    let res = run_bounded(
+        manylight()
+            .arg("prepare")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&prep)
+            .args(["--bounces", "1000000"]),
+        60,
+    );
+    refused(
+        "prepare --bounces",
+        &res,
+        &["--bounces must be in 0..=1000"],
+    );
+    let res = run_bounded(
+        Command::new(env!("CARGO_BIN_EXE_pathtrace"))
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .args(["--bounces", "1000000", "--spp", "1"]),
+        60,
+    );
+    refused(
+        "pathtrace --bounces",
+        &res,
+        &["--bounces must be in 0..=1000"],
+    );
+    // The scene file's own key is refused with its line, as before.
+    std::fs::write(
+        &scene,
+        format!(
+            "{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\nmax_bounces = 1001\n"
+        ),
+    )
+    .expect("write");
+    let res = render(&scene, &out, &[]);
+    refused(
+        "file max_bounces",
+        &res,
+        &["scene.toml:11:", "vpl.max_bounces"],
+    );
+}
+
+#[test]
+fn absurd_thread_count_is_a_usage_error() {
+    let (dir, scene) = cornell_scene("limits_threads");
+    let out = dir.join("out.exr");
+    let res = run_bounded(
+        manylight()
+            .args(["--threads", "100000", "render"])
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out),
+        60,
+    );
+    refused("--threads", &res, &["--threads must be in 0..=1024"]);
+    assert!(!out.exists());
+    // 0 still means one worker per core.
+    manylight()
+        .args(["--threads", "0", "render", "-q"])
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .run_ok();
+}
+
+#[test]
+fn error_scale_must_be_finite_and_positive() {
+    let (dir, scene) = cornell_scene("limits_error_scale");
+    let img = dir.join("a.exr");
+    manylight()
+        .args(["render", "-q"])
+        .arg(&scene)
+        .arg("--out")
+        .arg(&img)
+        .run_ok();
+    let png = dir.join("err.png");
+    for scale in ["nan", "-16", "0", "inf"] {
+        let res = run_bounded(
+            manylight()
+                .arg("diff")
+                .arg(&img)
+                .arg(&img)
+                .arg("--error-image")
+                .arg(&png)
+                .arg(format!("--error-scale={scale}")),
+            60,
+        );
+        refused(scale, &res, &["--error-scale must be finite and > 0"]);
+        assert!(!png.exists(), "{scale}: error image written");
+    }
+}
+
+#[test]
+fn merge_refuses_a_part_holding_nan() {
+    let (dir, scene) = cornell_scene("limits_merge_nan");
+    let parts: Vec<PathBuf> = (0..2).map(|k| dir.join(format!("part{k}.exr"))).collect();
+    for (k, p) in parts.iter().enumerate() {
+        manylight()
+            .args(["render", "-q"])
+            .arg(&scene)
+            .arg("--out")
+            .arg(p)
+            .arg(format!("--tile={k}/2"))
+            .run_ok();
+    }
+    let mut f = manylight::film::read_exr(&parts[1]).expect("read part");
+    let meta = manylight::film::read_exr_metadata(&parts[1]).expect("metadata");
+    f.pixels[3].y = f32::NAN;
+    f.pixels[4].x = f32::INFINITY;
+    manylight::film::write_exr(&parts[1], &f, &meta).expect("write part");
+    let out = dir.join("merged.exr");
+    let res = run_bounded(
+        manylight().arg("merge").args(&parts).arg("--out").arg(&out),
+        60,
+    );
+    refused(
+        "merge",
+        &res,
+        &["part1.exr", "2 pixels are NaN or infinite"],
+    );
+    assert!(!out.exists());
+}
