@@ -327,6 +327,10 @@ pub fn read_exr(path: &Path) -> Result<Film, FilmError> {
 /// Reads only the headers; a missing file is an I/O error, anything else an EXR error.
 fn read_meta(path: &Path) -> Result<MetaData, FilmError> {
     // Open the file ourselves so "not found" arrives as an io::Error with its kind intact.
+    crate::input::regular_file(path).map_err(|r| match r {
+        crate::input::Refusal::Io(e) => FilmError::io(path, "open", e),
+        not_regular => FilmError::invalid(path, not_regular.to_string()),
+    })?;
     let file = fs::File::open(path).map_err(|e| FilmError::io(path, "open", e))?;
     MetaData::read_from_unbuffered(file, false).map_err(|source| FilmError::Exr {
         path: path.to_path_buf(),

@@ -64,6 +64,7 @@ pub mod cli;
 pub mod error;
 pub mod film;
 pub mod gather;
+pub mod input;
 pub mod light;
 pub mod limits;
 pub mod math;

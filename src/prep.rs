@@ -35,7 +35,7 @@ const MAGIC: &[u8; 8] = b"MLPREP\0\x01";
 /// settings after command-line overrides. Materials and textures of referenced files are
 /// covered only through the scene file (documented limitation).
 pub fn scene_hash(scene: &Scene) -> u64 {
-    let text = std::fs::read(&scene.path).unwrap_or_default();
+    let text = crate::input::read(&scene.path).unwrap_or_default();
     let mut h = Fnv::default()
         .bytes(&text)
         .str(&format!("{:?}", scene.camera))
@@ -128,6 +128,19 @@ fn decode_trees(b: &[u8], set: &LightSet, path: &Path) -> Result<LightTrees> {
                 right: w(15),
             };
             let children_ok = n.is_leaf() || ((n.left as usize) < i && (n.right as usize) < i);
+            // A node's intensity sums at most `MAX_VPLS` lights of the bounded intensity, and
+            // its box holds in-bounds positions ([`crate::limits`]).
+            let max = crate::limits::MAX_VPL_INTENSITY * crate::limits::MAX_VPLS as f32;
+            let values_ok = crate::limits::position_ok(n.min)
+                && crate::limits::position_ok(n.max)
+                && n.axis.is_finite()
+                && n.cone_angle.is_finite()
+                && crate::limits::emission_ok(n.intensity, max);
+            if !values_ok {
+                return Err(bad(format!(
+                    "node {i} holds non-finite or out-of-range values"
+                )));
+            }
             if !children_ok || n.rep as usize >= lights {
                 return Err(bad(format!("node {i} has out-of-range indices")));
             }
@@ -178,8 +191,7 @@ pub fn save(path: &Path, scene: &Scene, set: &LightSet, trees: Option<&LightTree
 /// length; `None` when the file cannot be read (the loader then reports why).
 pub fn vpl_bytes(path: &Path) -> Option<u64> {
     use std::io::Read;
-    let mut f = std::fs::File::open(path).ok()?;
-    let len = f.metadata().ok()?.len();
+    let (mut f, len) = crate::input::open(path).ok()?;
     let mut head = [0u8; 32];
     f.read_exact(&mut head).ok()?;
     let n = u64::from_le_bytes(head[24..32].try_into().ok()?);
@@ -189,8 +201,7 @@ pub fn vpl_bytes(path: &Path) -> Option<u64> {
 /// Reads a preparation and checks it was made for `scene` (same [`scene_hash`], seed);
 /// returns the VPLs and, when stored, their light trees.
 pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read preparation: {e}")))?;
+    let bytes = crate::input::read(path)?;
     let bad = |m: String| Error::input(path, None, m);
     if bytes.len() < 32 || &bytes[..8] != MAGIC {
         return Err(bad(

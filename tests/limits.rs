@@ -218,3 +218,124 @@ fn merge_refuses_a_part_holding_nan() {
     );
     assert!(!out.exists());
 }
+
+/// The Cornell box scene with `extra` appended (a light, say) and `[vpl]` last.
+fn scene_with(dir: &Path, extra: &str) -> PathBuf {
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n{extra}[vpl]\ncount = 50\n"),
+    )
+    .expect("write scene");
+    scene
+}
+
+#[test]
+fn huge_finite_light_is_refused_at_load() {
+    let dir = scratch("limits_huge_light");
+    cornell_obj(&dir);
+    let out = dir.join("out.exr");
+    // Line 10 is `[[light]]`.
+    for (light, name) in [
+        (
+            "type = \"point\"\nposition = [0.0, 1.5, 0.0]\nintensity = [3e38, 1.0, 1.0]\n",
+            "intensity",
+        ),
+        (
+            "type = \"point\"\nposition = [0.0, 1e30, 0.0]\nintensity = [1.0, 1.0, 1.0]\n",
+            "position",
+        ),
+        (
+            "type = \"directional\"\ndirection = [0.0, -1.0, 0.0]\nirradiance = [1e30, 1.0, 1.0]\n",
+            "irradiance",
+        ),
+    ] {
+        let scene = scene_with(&dir, &format!("[[light]]\n{light}"));
+        let res = render(&scene, &out, &[]);
+        refused(light, &res, &["scene.toml:10:", name]);
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn huge_obj_vertices_and_mtl_emission_are_refused_at_load() {
+    let dir = scratch("limits_huge_obj");
+    cornell_obj(&dir);
+    let out = dir.join("out.exr");
+    std::fs::write(
+        dir.join("big.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv -1e38 0 1e38\nf 1 2 3\nf 1 2 4\n",
+    )
+    .expect("write obj");
+    let scene = scene_with(&dir, "[[mesh]]\nfile = \"big.obj\"\n");
+    let res = render(&scene, &out, &[]);
+    refused("obj", &res, &["big.obj:4:", "vertex position"]);
+    // In range on disk, out of range once scaled.
+    std::fs::write(
+        dir.join("big.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1e7 0\nf 1 2 3\n",
+    )
+    .expect("write obj");
+    let scene = scene_with(&dir, "[[mesh]]\nfile = \"big.obj\"\nscale = 1e3\n");
+    let res = render(&scene, &out, &[]);
+    refused("scaled obj", &res, &["big.obj:3:", "after scale/translate"]);
+    // An MTL emission that overflows the emitters' power.
+    let mtl = dir.join("CornellBox-Original.mtl");
+    let text = std::fs::read_to_string(&mtl).expect("mtl");
+    std::fs::write(&mtl, text.replace("Ke 17 12 4", "Ke 3e38 12 4")).expect("write mtl");
+    assert!(std::fs::read_to_string(&mtl).expect("mtl").contains("3e38"));
+    let res = render(&scene_with(&dir, ""), &out, &[]);
+    refused("mtl", &res, &["CornellBox-Original.mtl", "Ke"]);
+    assert!(!out.exists());
+}
+
+#[test]
+fn huge_vpl_and_prep_files_are_refused_at_load() {
+    use manylight::light::{LightSet, OmniVpl};
+    let (dir, scene) = cornell_scene("limits_huge_vpls");
+    let out = dir.join("out.exr");
+    let huge = LightSet {
+        omni: vec![OmniVpl {
+            position: glam::Vec3::new(0.0, 1.5, 0.0),
+            intensity: glam::Vec3::new(3.4e38, 1.0, 1.0),
+        }],
+        ..Default::default()
+    };
+    let vpls = dir.join("huge.vpl");
+    manylight::light::io::save(&vpls, &huge).expect("save");
+    let res = render(
+        &scene,
+        &out,
+        &["--load-vpls", vpls.to_str().expect("utf-8")],
+    );
+    refused("vpl file", &res, &["huge.vpl", "intensity"]);
+    // The same lights inside a preparation made for this scene.
+    let loaded = manylight::scene::Scene::load(&scene, &Default::default()).expect("scene");
+    let prep = dir.join("huge.prep");
+    manylight::prep::save(&prep, &loaded, &huge, None).expect("save prep");
+    let res = render(
+        &scene,
+        &out,
+        &["--load-prep", prep.to_str().expect("utf-8")],
+    );
+    refused("prep file", &res, &["huge.prep", "intensity"]);
+    assert!(!out.exists());
+}
+
+#[test]
+fn huge_environment_texel_is_refused_at_load() {
+    let dir = scratch("limits_huge_env");
+    cornell_obj(&dir);
+    let mut env = manylight::film::Film::new(8, 4);
+    env.pixels.fill(glam::Vec3::splat(0.5));
+    env.pixels[5] = glam::Vec3::new(1e30, 1.0, 1.0);
+    manylight::film::write_exr(&dir.join("env.exr"), &env, &[]).expect("write env");
+    let scene = scene_with(
+        &dir,
+        "[[light]]\ntype = \"environment\"\nfile = \"env.exr\"\n",
+    );
+    let out = dir.join("out.exr");
+    let res = render(&scene, &out, &[]);
+    refused("env", &res, &["env.exr", "texel (5, 0)"]);
+    assert!(!out.exists());
+}

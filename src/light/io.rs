@@ -15,7 +15,7 @@
 use super::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
 use crate::error::{Error, Result};
 use glam::Vec3;
-use std::io::{BufWriter, Read, Write};
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MLVPL\0\0\x01";
@@ -68,10 +68,7 @@ pub fn encode(set: &LightSet) -> Vec<u8> {
 
 /// Reads a set written by [`save`]; a short, corrupt or non-finite file is an input error.
 pub fn load(path: &Path) -> Result<LightSet> {
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|e| Error::input(path, None, format!("cannot read VPL file: {e}")))?;
+    let bytes = crate::input::read(path)?;
     decode(&bytes, path)
 }
 
@@ -153,6 +150,40 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<LightSet> {
         && set.directional.iter().all(|l| non_negative(l.irradiance)))
     {
         return Err(bad("an intensity is negative"));
+    }
+    // Finite values beyond these bounds overflow the renderer's sums and squared
+    // distances ([`crate::limits`]); the first offending light is named.
+    use crate::limits::{emission_ok, emission_rule, position_ok, position_rule};
+    let max = crate::limits::MAX_VPL_INTENSITY;
+    let lights = set
+        .omni
+        .iter()
+        .map(|l| ("omni", l.position, l.intensity))
+        .chain(
+            set.oriented
+                .iter()
+                .map(|l| ("oriented", l.position, l.intensity)),
+        )
+        .chain(
+            set.directional
+                .iter()
+                .map(|l| ("directional", Vec3::ZERO, l.irradiance)),
+        );
+    for (i, (kind, p, c)) in lights.enumerate() {
+        if !position_ok(p) {
+            return Err(bad(&format!(
+                "light {i} ({kind}): position {:?} {}",
+                p.to_array(),
+                position_rule()
+            )));
+        }
+        if !emission_ok(c, max) {
+            return Err(bad(&format!(
+                "light {i} ({kind}): intensity {:?} {}",
+                c.to_array(),
+                emission_rule(max)
+            )));
+        }
     }
     Ok(set)
 }

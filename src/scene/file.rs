@@ -224,8 +224,7 @@ fn default_seed() -> Spanned<i64> {
 /// Reads and parses the scene file (syntax, types and unknown keys only; values are
 /// validated by the caller through [`Checker`]).
 pub fn parse(path: &Path) -> Result<(SceneFile, String)> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(path, None, format!("cannot read scene file: {e}")))?;
+    let text = crate::input::read_to_string(path)?;
     parse_str(path, text)
 }
 

@@ -320,6 +320,40 @@ fn load_environment_map(path: &Path) -> Result<(usize, usize, Vec<Rgb>)> {
     Ok((w, h, texels))
 }
 
+/// Refuses a light whose position or emitted value is finite but beyond
+/// [`crate::limits`]' bounds (where the renderer's arithmetic would overflow); `value` is
+/// the emitted quantity's name and value. Directional lights pass the origin.
+fn out_of_bounds(
+    check: &Checker<'_>,
+    at: &toml::Spanned<LightDesc>,
+    what: &str,
+    position: Vec3,
+    (name, value): (&str, Rgb),
+) -> Result<()> {
+    use crate::limits::{emission_ok, emission_rule, position_ok, position_rule, MAX_EMISSION};
+    if !position_ok(position) {
+        return Err(check.error(
+            at,
+            format!(
+                "{what}: position {:?} {}",
+                position.to_array(),
+                position_rule()
+            ),
+        ));
+    }
+    if !emission_ok(value, MAX_EMISSION) {
+        return Err(check.error(
+            at,
+            format!(
+                "{what}: {name} {:?} {}",
+                value.to_array(),
+                emission_rule(MAX_EMISSION)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The final value of an integer setting the command line may override: the flag's value
 /// when given, else the scene file's, held to one `range` whatever the source (the ranges
 /// are [`crate::limits`]'s). A refusal names the flag, or the file and line of the key.
@@ -403,8 +437,15 @@ impl Scene {
             ("position", pos, &c.position),
             ("target", target, &c.target),
         ] {
-            if !v.is_finite() {
-                return Err(check.error(at, format!("camera.{name} must be finite, got {v}")));
+            if !crate::limits::position_ok(v) {
+                return Err(check.error(
+                    at,
+                    format!(
+                        "camera.{name} {}, got {:?}",
+                        crate::limits::position_rule(),
+                        v.to_array()
+                    ),
+                ));
             }
         }
         if !up.is_finite() {
@@ -461,10 +502,14 @@ impl Scene {
                 return Err(check.error(&m.file, "mesh translate must be finite"));
             }
             let file = dir.join(m.file.get_ref());
-            if !file.is_file() {
-                return Err(
-                    check.error(&m.file, format!("mesh file '{}' not found", file.display()))
-                );
+            match crate::input::regular_file(&file) {
+                Ok(_) => {}
+                Err(crate::input::Refusal::Io(_)) => {
+                    return Err(
+                        check.error(&m.file, format!("mesh file '{}' not found", file.display()))
+                    )
+                }
+                Err(r) => return Err(Error::input(&file, None, r.to_string())),
             }
             let motion = match &m.motion {
                 None => None,
@@ -521,14 +566,27 @@ impl Scene {
                     }
                     let env = match (file, radiance) {
                         (Some(f), None) => {
-                            let (w, h, texels) = load_environment_map(&dir.join(f))?;
-                            Environment::new(
-                                w,
-                                h,
-                                texels.into_iter().map(|t| t * scale).collect(),
-                                rotation.to_radians(),
-                                env_count,
-                            )
+                            let file = dir.join(f);
+                            let (w, h, texels) = load_environment_map(&file)?;
+                            let texels: Vec<Rgb> = texels.into_iter().map(|t| t * scale).collect();
+                            let max = crate::limits::MAX_EMISSION;
+                            if let Some(i) = texels
+                                .iter()
+                                .position(|&t| !crate::limits::emission_ok(t, max))
+                            {
+                                return Err(Error::input(
+                                    &file,
+                                    None,
+                                    format!(
+                                        "environment map texel ({}, {}) times scale {scale} is {:?}, which {}",
+                                        i % w,
+                                        i / w,
+                                        texels[i].to_array(),
+                                        crate::limits::emission_rule(max)
+                                    ),
+                                ));
+                            }
+                            Environment::new(w, h, texels, rotation.to_radians(), env_count)
                         }
                         (None, Some(r)) => {
                             let r = Rgb::from(*r) * scale;
@@ -537,6 +595,7 @@ impl Scene {
                                     check.error(l, "environment: radiance must be finite and >= 0")
                                 );
                             }
+                            out_of_bounds(&check, l, "environment", Vec3::ZERO, ("radiance", r))?;
                             Environment::constant(r, env_count)
                         }
                         _ => {
@@ -584,6 +643,22 @@ impl Scene {
                             "sun_sky: scales, sun_radius_scale and sun_irradiance must be finite and >= 0",
                         ));
                     }
+                    out_of_bounds(
+                        &check,
+                        l,
+                        "sun_sky",
+                        Vec3::ZERO,
+                        ("sun_irradiance × sun_scale", e * kn),
+                    )?;
+                    if ks > crate::limits::MAX_EMISSION {
+                        return Err(check.error(
+                            l,
+                            format!(
+                                "sun_sky: sky_scale {ks:e} {}",
+                                crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                            ),
+                        ));
+                    }
                     let sky = crate::light::sky::Sky::new(sun, t);
                     let (w, h) = (256, 128);
                     let texels = sky.tabulate(w, h).into_iter().map(|c| c * ks).collect();
@@ -623,6 +698,7 @@ impl Scene {
                             "spot light: position must be finite and intensity finite and >= 0",
                         ));
                     }
+                    out_of_bounds(&check, l, "spot light", p, ("intensity", i))?;
                     if !(outer.is_finite()
                         && inner.is_finite()
                         && 0.0 < outer
@@ -654,6 +730,7 @@ impl Scene {
                             "point light: position must be finite and intensity finite and >= 0",
                         ));
                     }
+                    out_of_bounds(&check, l, "point light", p, ("intensity", i))?;
                     point_lights.push(PointLight {
                         position: p,
                         intensity: i,
@@ -676,6 +753,13 @@ impl Scene {
                             check.error(l, "directional light: irradiance must be finite and >= 0")
                         );
                     }
+                    out_of_bounds(
+                        &check,
+                        l,
+                        "directional light",
+                        Vec3::ZERO,
+                        ("irradiance", e),
+                    )?;
                     directional.push(DirectionalSource {
                         direction: d,
                         irradiance: e,

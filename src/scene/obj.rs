@@ -39,9 +39,6 @@ pub struct Placement {
 impl MeshData {
     /// Appends the triangles and materials of the OBJ at `path`.
     pub fn load_obj(&mut self, path: &Path, place: Placement) -> Result<()> {
-        if !path.is_file() {
-            return Err(Error::input(path, None, "OBJ file not found"));
-        }
         let opts = tobj::LoadOptions {
             single_index: true,
             triangulate: true,
@@ -52,10 +49,21 @@ impl MeshData {
         // Load the MTL libraries ourselves so that errors name the MTL file, and remember
         // which file each material came from.
         let mtl_of: RefCell<HashMap<String, PathBuf>> = RefCell::default();
-        let failed_mtl: RefCell<Option<PathBuf>> = RefCell::default();
+        let failed_mtl: RefCell<Option<(PathBuf, Option<String>)>> = RefCell::default();
         let loader = |p: &Path| {
             let full = dir.join(p);
-            let r = tobj::load_mtl(&full);
+            // Through the input helper: an MTL path naming a FIFO or device must not hang.
+            let (r, refusal) = match crate::input::regular_file(&full) {
+                Ok(len) => match std::fs::File::open(&full) {
+                    Ok(f) => {
+                        let mut rd = std::io::BufReader::new(std::io::Read::take(f, len));
+                        (tobj::load_mtl_buf(&mut rd), None)
+                    }
+                    Err(_) => (Err(tobj::LoadError::OpenFileFailed), None),
+                },
+                Err(crate::input::Refusal::Io(_)) => (Err(tobj::LoadError::OpenFileFailed), None),
+                Err(r) => (Err(tobj::LoadError::OpenFileFailed), Some(r.to_string())),
+            };
             match &r {
                 Ok((ms, _)) => {
                     let mut map = mtl_of.borrow_mut();
@@ -63,17 +71,19 @@ impl MeshData {
                         map.insert(m.name.clone(), full.clone());
                     }
                 }
-                Err(_) => *failed_mtl.borrow_mut() = Some(full),
+                Err(_) => *failed_mtl.borrow_mut() = Some((full, refusal)),
             }
             r
         };
-        let file = std::fs::File::open(path)
-            .map_err(|e| Error::input(path, None, format!("cannot open OBJ: {e}")))?;
+        let (file, _) = crate::input::open(path)?;
         let (models, mats) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &opts, loader)
             .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
         let mats = mats.map_err(|e| match failed_mtl.borrow().as_ref() {
-            Some(mtl) if mtl.is_file() => Error::input(mtl, None, format!("cannot parse MTL: {e}")),
-            Some(mtl) => Error::input(
+            Some((mtl, Some(refusal))) => Error::input(mtl, None, refusal.clone()),
+            Some((mtl, None)) if mtl.is_file() => {
+                Error::input(mtl, None, format!("cannot parse MTL: {e}"))
+            }
+            Some((mtl, None)) => Error::input(
                 path,
                 None,
                 format!("its MTL library {} cannot be read: {e}", mtl.display()),
@@ -103,17 +113,11 @@ impl MeshData {
             };
             let first = self.positions.len() as u32;
             for (k, p) in mesh.positions.chunks_exact(3).enumerate() {
-                let v = Vec3::new(p[0], p[1], p[2]);
-                if !v.is_finite() {
-                    return Err(non_finite_vertex(path, vertex_count + k));
-                }
-                let v = v * place.scale + place.translate;
-                if !v.is_finite() {
-                    return Err(Error::input(
-                        path,
-                        None,
-                        "vertex is not finite after scale/translate",
-                    ));
+                let v = Vec3::new(p[0], p[1], p[2]) * place.scale + place.translate;
+                // Finite but huge coordinates overflow squared distances and the
+                // geometric term ([`crate::limits`]).
+                if !crate::limits::position_ok(v) {
+                    return Err(bad_vertex(path, place, vertex_count + k));
                 }
                 self.positions.push(v);
             }
@@ -196,6 +200,18 @@ impl MeshData {
         )?;
         let ks = check("Ks", rgb(m.specular))?;
         let ke = check("Ke", rgb(m.emissive))?;
+        if !crate::limits::emission_ok(ke, crate::limits::MAX_EMISSION) {
+            return Err(Error::input(
+                file,
+                None,
+                format!(
+                    "material '{}': Ke {:?} {}",
+                    m.name,
+                    ke.to_array(),
+                    crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                ),
+            ));
+        }
         let ns = m.shininess.unwrap_or(1.0);
         if !ns.is_finite() || ns < 0.0 {
             return Err(Error::input(
@@ -275,21 +291,38 @@ impl MeshData {
     }
 }
 
-/// Finds the line of the first non-finite vertex (tobj gives no line numbers, and
-/// single-index loading reorders vertices, so the file is read again to name it).
-fn non_finite_vertex(path: &Path, k: usize) -> Error {
-    let found = std::fs::read_to_string(path).ok().and_then(|text| {
+/// Names the first vertex that is not finite or out of range after `place` (tobj gives
+/// no line numbers, and single-index loading reorders vertices, so the file is read again
+/// to find its line).
+fn bad_vertex(path: &Path, place: Placement, k: usize) -> Error {
+    let rule = crate::limits::position_rule();
+    let found = crate::input::read_to_string(path).ok().and_then(|text| {
         text.lines().enumerate().find_map(|(i, l)| {
             let mut words = l.split_whitespace();
-            (words.next() == Some("v")
-                && words
-                    .take(3)
-                    .any(|w| w.parse::<f32>().is_ok_and(|x| !x.is_finite())))
-            .then_some(i + 1)
+            if words.next() != Some("v") {
+                return None;
+            }
+            let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+            let raw = Vec3::from_slice(c.get(..3)?);
+            let v = raw * place.scale + place.translate;
+            (!crate::limits::position_ok(v)).then_some((i + 1, raw, v))
         })
     });
     match found {
-        Some(line) => Error::input(path, Some(line), "vertex position is not finite"),
-        None => Error::input(path, None, format!("vertex {} is not finite", k + 1)),
+        Some((line, raw, v)) if raw == v => Error::input(
+            path,
+            Some(line),
+            format!("vertex position {:?} {rule}", raw.to_array()),
+        ),
+        Some((line, raw, v)) => Error::input(
+            path,
+            Some(line),
+            format!(
+                "vertex position {:?} is {:?} after scale/translate, which {rule}",
+                raw.to_array(),
+                v.to_array()
+            ),
+        ),
+        None => Error::input(path, None, format!("vertex {} {rule}", k + 1)),
     }
 }
