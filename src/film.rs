@@ -324,6 +324,17 @@ pub fn read_exr(path: &Path) -> Result<Film, FilmError> {
     Ok(image.layer_data.channel_data.pixels)
 }
 
+/// Width and height of the first layer of an OpenEXR file, from its header only (so a
+/// caller can check memory before [`read_exr`] allocates the pixels).
+pub fn exr_dimensions(path: &Path) -> Result<(usize, usize), FilmError> {
+    let meta = read_meta(path)?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| FilmError::invalid(path, "no header"))?;
+    Ok((header.layer_size.width(), header.layer_size.height()))
+}
+
 /// Reads only the headers; a missing file is an I/O error, anything else an EXR error.
 fn read_meta(path: &Path) -> Result<MetaData, FilmError> {
     // Open the file ourselves so "not found" arrives as an io::Error with its kind intact.

@@ -63,6 +63,37 @@ pub fn read_to_string(path: &Path) -> Result<String> {
     String::from_utf8(read(path)?).map_err(|_| Error::input(path, None, "is not UTF-8 text"))
 }
 
+/// Decodes an image file (PNG, JPEG or Radiance HDR, told by content, else by extension)
+/// once `reserve(width, height, bytes per decoded pixel)` has accepted what decoding will
+/// allocate: the dimensions come from the header, so a small file declaring a huge image
+/// is refused before its pixels exist. `what` names the file's role in errors.
+pub fn decode_image(
+    path: &Path,
+    what: &str,
+    reserve: impl FnOnce(u64, u64, u64) -> Result<()>,
+) -> Result<image::DynamicImage> {
+    use image::ImageDecoder;
+    let (f, _) = open(path)?;
+    let bad =
+        |e: &dyn std::fmt::Display| Error::input(path, None, format!("cannot read {what}: {e}"));
+    let mut reader = image::ImageReader::new(std::io::BufReader::new(f));
+    if let Ok(format) = image::ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    let mut reader = reader.with_guessed_format().map_err(|e| bad(&e))?;
+    // The memory check below replaces the crate's fixed allocation cap (512 MiB), which
+    // would refuse large textures on machines that have room for them.
+    reader.no_limits();
+    let decoder = reader.into_decoder().map_err(|e| bad(&e))?;
+    let (w, h) = decoder.dimensions();
+    reserve(
+        u64::from(w),
+        u64::from(h),
+        decoder.color_type().bytes_per_pixel().into(),
+    )?;
+    image::DynamicImage::from_decoder(decoder).map_err(|e| bad(&e))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,6 +6,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use manylight::cli::{BackendArg, Cli, Command, RenderArgs, SweepArgs};
 use manylight::error::{Error, Result};
 use manylight::film::{self, metrics};
+use manylight::light::OrientedVpl;
+use manylight::memory;
 use manylight::render::{self, RenderConfig};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::importance_cache::IcSettings;
@@ -485,6 +487,18 @@ fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
     let backend = backend_kind(a.backend, a.quiet)?;
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
+    // The VPLs, their encoding and its copy in the preparation, and the trees likewise.
+    let n = render::vpl_target(&scene);
+    let mut e = scene.memory.clone();
+    e.add("VPLs", memory::bytes::<OrientedVpl>(n));
+    e.add(
+        "VPL file",
+        memory::bytes::<OrientedVpl>(n).saturating_mul(2),
+    );
+    if a.light_tree {
+        e.add("light trees", memory::light_tree_bytes(n).saturating_mul(3));
+    }
+    memory::check_for(&e, "this preparation", &scene.path)?;
     film::check_writable(&a.out)?;
     let t = std::time::Instant::now();
     let vis = render::build_backend(&scene, backend)?;
@@ -512,6 +526,25 @@ fn run_merge(parts: &[std::path::PathBuf], out: &Path, png: Option<&Path>) -> Re
     if let Some(p) = png {
         film::check_writable(p)?;
     }
+    // The merged film (and its PNG) plus one part's pixels at a time.
+    let mut e = memory::Estimate::default();
+    let mut largest = (0u64, None);
+    let mut merged_px = 0u64;
+    for p in parts {
+        let (w, h) = film::exr_dimensions(p)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        merged_px = merged_px.saturating_add(px);
+        if px >= largest.0 {
+            largest = (px, Some(p));
+        }
+    }
+    e.add("merged image", merged_px.saturating_mul(12 + 3));
+    if let (px, Some(p)) = largest {
+        e.add(format!("part {}", file_name(p)), px.saturating_mul(12));
+    }
+    if let Some(first) = parts.first() {
+        memory::check_for(&e, "this merge", first)?;
+    }
     let (merged, meta) = manylight::tile::merge(parts)?;
     film::write_exr(out, &merged, &meta)?;
     if let Some(p) = png {
@@ -522,6 +555,7 @@ fn run_merge(parts: &[std::path::PathBuf], out: &Path, png: Option<&Path>) -> Re
 
 /// `diff --exact`: bit identity of the pixel data.
 fn run_exact(image: &Path, reference: &Path) -> Result<()> {
+    check_images(image, reference, 0)?;
     let (a, b) = (film::read_exr(image)?, film::read_exr(reference)?);
     if (a.width, a.height) != (b.width, b.height) {
         return Err(Error::input(
@@ -620,6 +654,38 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
     let (w, h) = (scene.camera.width, scene.camera.height);
+    let settings = SolverSettings {
+        lightcuts: LightcutsSettings {
+            max_cut: a.max_cut,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    // The costliest method's render, plus the reference and one run's image held beside it.
+    let mut e = a
+        .methods
+        .iter()
+        .map(|&method| {
+            render::memory_estimate(
+                &scene,
+                &RenderConfig {
+                    method,
+                    settings,
+                    backend: BackendKind::Bvh,
+                    spp: a.spp,
+                    load_vpls: a.load_vpls.clone(),
+                    load_prep: None,
+                    region: None,
+                },
+            )
+        })
+        .max_by_key(memory::Estimate::total)
+        .unwrap_or_default();
+    e.add(
+        "reference and run images",
+        (w as u64 * h as u64).saturating_mul(2 * 12),
+    );
+    memory::check_for(&e, "this sweep", &a.scene)?;
     let reference = match &a.reference {
         None => None,
         Some(p) => {
@@ -653,13 +719,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         gather: &gather,
         lights: &lights,
         vis: vis.as_ref(),
-        settings: SolverSettings {
-            lightcuts: LightcutsSettings {
-                max_cut: a.max_cut,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
+        settings,
     };
     let len = manylight::sweep::progress_len(w * h, &runs, reference.is_some(), a.repeat);
     let pb = progress_bar(len, a.quiet);
@@ -835,6 +895,29 @@ fn run_info(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The last component of `p`, for naming a part of an estimate.
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .unwrap_or(p.as_os_str())
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Checks, from their headers, that the two images of a comparison fit in memory with
+/// `per_pixel` bytes of working buffers over the first.
+fn check_images(a: &Path, b: &Path, per_pixel: u64) -> Result<()> {
+    let mut e = memory::Estimate::default();
+    for (i, p) in [a, b].into_iter().enumerate() {
+        let (w, h) = film::exr_dimensions(p)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        e.add(format!("image {}", file_name(p)), px.saturating_mul(12));
+        if i == 0 {
+            e.add("error metrics", px.saturating_mul(per_pixel));
+        }
+    }
+    memory::check_for(&e, "this comparison", a)
+}
+
 fn run_diff(
     a: &Path,
     b: &Path,
@@ -847,6 +930,8 @@ fn run_diff(
             "--error-scale must be finite and > 0, got {scale}"
         )));
     }
+    // Relative errors, their sorted copy for percentiles and the SSIM luminance planes.
+    check_images(a, b, 32)?;
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {

@@ -174,31 +174,44 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
     })
 }
 
-/// Refuses a render whose estimated memory exceeds what the machine has, before anything
-/// large is allocated ([`crate::memory`]).
-pub fn check_memory(scene: &Scene, cfg: &RenderConfig) -> Result<()> {
+/// The VPLs a scene's generation aims at: `[vpl] count` plus the environment's
+/// directional VPLs.
+pub fn vpl_target(scene: &Scene) -> u64 {
+    scene.vpl.count as u64 + scene.environment.as_ref().map_or(0, |e| e.vpl_count as u64)
+}
+
+/// The memory a render of `scene` with `cfg` needs: the scene's own
+/// ([`Scene::memory`]) and the render's ([`crate::memory::estimate`]).
+pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Estimate {
     let vpls = match (&cfg.load_vpls, &cfg.load_prep) {
         // The loader checks the header against the file length, so the file bounds it
         // (24 B is the smallest VPL record).
         (Some(p), _) => std::fs::metadata(p).map_or(0, |m| m.len() / 24),
         // A preparation: its VPL section's length, from the header (or the file's).
         (None, Some(p)) => crate::prep::vpl_bytes(p).map_or(0, |n| n / 24),
-        (None, None) => scene.vpl.count as u64,
+        (None, None) => vpl_target(scene),
     };
     let pixels = scene.camera.width as u64 * scene.camera.height as u64;
     // A medium adds up to `samples` volume gather points per camera sample.
     let per_sample = 1 + scene.medium.map_or(0, |m| u64::from(m.samples));
-    let e = crate::memory::estimate(
+    let mut e = scene.memory.clone().with(crate::memory::estimate(
         pixels,
         cfg.spp as u64 * per_sample,
         vpls,
         cfg.method,
         &cfg.settings,
-    );
-    crate::memory::check(&e).map_err(|e| match e {
-        crate::error::Error::Usage(m) => crate::error::Error::input(&scene.path, None, m),
-        other => other,
-    })
+    ));
+    // A loaded file is read whole before it is decoded.
+    if let Some(p) = cfg.load_vpls.as_ref().or(cfg.load_prep.as_ref()) {
+        e.add("VPL file", std::fs::metadata(p).map_or(0, |m| m.len()));
+    }
+    e
+}
+
+/// Refuses a render whose estimated memory exceeds what the machine has, before anything
+/// large is allocated ([`crate::memory`]).
+pub fn check_memory(scene: &Scene, cfg: &RenderConfig) -> Result<()> {
+    crate::memory::check_for(&memory_estimate(scene, cfg), "this render", &scene.path)
 }
 
 /// Runs one solver over prepared inputs; returns the film, its stats and the seconds taken.

@@ -339,3 +339,196 @@ fn huge_environment_texel_is_refused_at_load() {
     refused("env", &res, &["env.exr", "texel (5, 0)"]);
     assert!(!out.exists());
 }
+
+/// Writes an all-black 8-bit RGB PNG of `w × h` pixels row by row (one row in memory; the
+/// file is small however large the image it declares).
+fn black_png(path: &Path, w: u32, h: u32) {
+    use std::io::Write;
+    let file = std::io::BufWriter::new(std::fs::File::create(path).expect("create png"));
+    let mut enc = png::Encoder::new(file, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut writer = enc.write_header().expect("png header");
+    let mut stream = writer.stream_writer().expect("png stream");
+    let row = vec![0u8; 3 * w as usize];
+    for _ in 0..h {
+        stream.write_all(&row).expect("png row");
+    }
+    stream.finish().expect("png finish");
+}
+
+const GIB: &str = "1073741824";
+
+#[test]
+fn huge_texture_is_refused_from_its_header() {
+    let dir = scratch("limits_huge_texture");
+    cornell_obj(&dir);
+    let png_path = dir.join("wood.png");
+    black_png(&png_path, 13_000, 13_000);
+    let on_disk = std::fs::metadata(&png_path).expect("png").len();
+    assert!(on_disk < 4 << 20, "{on_disk} bytes on disk");
+    // The back wall gets the texture.
+    let mtl = dir.join("CornellBox-Original.mtl");
+    let text = std::fs::read_to_string(&mtl).expect("mtl");
+    let (head, tail) = text.split_at(text.find("newmtl backWall").expect("back wall"));
+    std::fs::write(
+        &mtl,
+        format!("{head}{}", tail.replacen('\n', "\nmap_Kd wood.png\n", 1)),
+    )
+    .expect("write mtl");
+    let scene = scene_with(&dir, "");
+    let out = dir.join("out.exr");
+    for args in [
+        vec![
+            "render".into(),
+            scene.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+        ],
+        vec!["info".into(), scene.display().to_string()],
+    ] {
+        let res = run_bounded(
+            manylight().env("MANYLIGHT_MEMORY_LIMIT", GIB).args(&args),
+            30,
+        );
+        let line = refused(
+            &args[0],
+            &res,
+            &[
+                "wood.png",
+                "would need about",
+                "largest first: texture wood.png",
+            ],
+        );
+        eprintln!("{line}");
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn every_command_checks_memory_before_allocating() {
+    let (dir, scene) = cornell_scene("limits_memory_commands");
+    let s = scene.display().to_string();
+    let out = dir.join("out.exr").display().to_string();
+    let prep = dir.join("p.bin").display().to_string();
+    let sweep = dir.join("sweep").display().to_string();
+    for (what, cmd, largest) in [
+        (
+            "prepare",
+            vec![
+                "prepare",
+                &s,
+                "--out",
+                &prep,
+                "--vpls",
+                "50000000",
+                "--light-tree",
+            ],
+            "light trees",
+        ),
+        (
+            "sweep",
+            vec!["sweep", &s, "--out", &sweep, "--vpls", "50000000"],
+            "light tree",
+        ),
+    ] {
+        let res = run_bounded(
+            manylight().env("MANYLIGHT_MEMORY_LIMIT", GIB).args(&cmd),
+            30,
+        );
+        refused(
+            what,
+            &res,
+            &[
+                "scene.toml",
+                "would need about",
+                &format!("largest first: {largest}"),
+            ],
+        );
+    }
+    let res = run_bounded(
+        Command::new(env!("CARGO_BIN_EXE_pathtrace"))
+            .env("MANYLIGHT_MEMORY_LIMIT", GIB)
+            .args([
+                &s, "--out", &out, "--width", "65536", "--height", "65536", "--spp", "1",
+            ]),
+        30,
+    );
+    refused("pathtrace", &res, &["scene.toml", "largest first: images"]);
+    // Images are estimated from their headers.
+    manylight()
+        .args(["render", "-q", &s, "--out", &out])
+        .run_ok();
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "1000")
+            .args(["diff", &out, &out]),
+        30,
+    );
+    refused(
+        "diff",
+        &res,
+        &[
+            "out.exr",
+            "this comparison would need about",
+            "image out.exr",
+        ],
+    );
+    assert!(!Path::new(&prep).exists());
+}
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused() {
+    let (dir, scene) = cornell_scene("limits_not_regular");
+    let s = scene.display().to_string();
+    let out = dir.join("out.exr").display().to_string();
+    let fifo = dir.join("fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().expect("mkfifo");
+    assert!(made.success());
+    let f = fifo.display().to_string();
+    let d = dir.display().to_string();
+    manylight()
+        .args(["render", "-q", &s, "--out", &out])
+        .run_ok();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["render", &s, "--out", &out, "--load-vpls", "/dev/zero"],
+            "/dev/zero",
+        ),
+        (
+            vec!["render", &s, "--out", &out, "--load-prep", "/dev/zero"],
+            "/dev/zero",
+        ),
+        (vec!["render", &s, "--out", &out, "--load-vpls", &f], &f),
+        (vec!["info", "/dev/zero"], "/dev/zero"),
+        (vec!["info", &f], &f),
+        (vec!["info", &d], &d),
+        (vec!["render", &f, "--out", &out], &f),
+        (vec!["diff", "/dev/zero", &out], "/dev/zero"),
+        (vec!["diff", &out, &f], &f),
+    ];
+    for (args, path) in cases {
+        let res = run_bounded(manylight().args(&args), 30);
+        refused(
+            &args.join(" "),
+            &res,
+            &[&format!("{path}: not a regular file")],
+        );
+    }
+    // A mesh and an MTL library that are FIFOs.
+    let scene2 = scene_with(&dir, "[[mesh]]\nfile = \"fifo\"\n");
+    let res = run_bounded(manylight().arg("info").arg(&scene2), 30);
+    refused("obj fifo", &res, &[&format!("{f}: not a regular file")]);
+    std::fs::remove_file(dir.join("CornellBox-Original.mtl")).expect("rm");
+    let made = Command::new("mkfifo")
+        .arg(dir.join("CornellBox-Original.mtl"))
+        .status();
+    assert!(made.expect("mkfifo").success());
+    let res = run_bounded(manylight().args(["info", &s]), 30);
+    refused(
+        "mtl fifo",
+        &res,
+        &["CornellBox-Original.mtl: not a regular file"],
+    );
+}

@@ -45,6 +45,10 @@ fn main() -> ExitCode {
             ));
         }
         let scene = Scene::load(&a.scene, &ov)?;
+        let pixels = scene.camera.width as u64 * scene.camera.height as u64;
+        let mut e = scene.memory.clone();
+        e.add("images", manylight::memory::images_bytes(pixels));
+        manylight::memory::check_for(&e, "this path trace", &a.scene)?;
         if scene.medium.is_some() {
             return Err(manylight::error::Error::input(
                 &a.scene,

@@ -198,6 +198,9 @@ pub struct Scene {
     /// Motion blur: the shutter and the time-stepped geometry; `None` for a static scene
     /// (no `[camera] shutter`, or nothing moves), which has no time dimension at all.
     pub motion: Option<SceneMotion>,
+    /// What the scene holds in memory (textures, environment map, geometry and its
+    /// acceleration structure), the start of every command's [`crate::memory::Estimate`].
+    pub memory: crate::memory::Estimate,
 }
 
 /// The surface at a ray hit.
@@ -283,21 +286,38 @@ fn load_medium(
     Ok(Some(Medium::new(sigma_a, sigma_s, region, samples)))
 }
 
-/// Reads a lat-long environment map: OpenEXR, or Radiance `.hdr` by extension.
-fn load_environment_map(path: &Path) -> Result<(usize, usize, Vec<Rgb>)> {
+/// Reads a lat-long environment map: OpenEXR, or Radiance `.hdr` by extension. Its size
+/// is reserved in `memory` from the header before the texels are decoded: kept are the
+/// texels (12 B) and the per-row sampling tables over them (8 B per texel,
+/// [`Environment`]); a Radiance file's decoded image is transient.
+fn load_environment_map(
+    path: &Path,
+    memory: &mut crate::memory::Estimate,
+) -> Result<(usize, usize, Vec<Rgb>)> {
     let is_hdr = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("hdr"));
+    let name = format!(
+        "environment map {}",
+        path.file_name()
+            .unwrap_or(path.as_os_str())
+            .to_string_lossy()
+    );
     let (w, h, texels) = if is_hdr {
-        let img = image::open(path)
-            .map_err(|e| Error::input(path, None, format!("cannot read environment map: {e}")))?
-            .to_rgb32f();
+        let img = crate::input::decode_image(path, "environment map", |w, h, bpp| {
+            let px = w.saturating_mul(h);
+            memory.reserve(name, px.saturating_mul(20), px.saturating_mul(bpp), path)
+        })?
+        .into_rgb32f();
         let (w, h) = (img.width() as usize, img.height() as usize);
         let texels = img.pixels().map(|p| Rgb::new(p[0], p[1], p[2])).collect();
         (w, h, texels)
     } else {
-        let f = crate::film::read_exr(path)
-            .map_err(|e| Error::input(path, None, format!("cannot read environment map: {e}")))?;
+        let cannot = |e| Error::input(path, None, format!("cannot read environment map: {e}"));
+        let (w, h) = crate::film::exr_dimensions(path).map_err(cannot)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        memory.reserve(name, px.saturating_mul(20), 0, path)?;
+        let f = crate::film::read_exr(path).map_err(cannot)?;
         (f.width, f.height, f.pixels)
     };
     if w == 0 || h == 0 {
@@ -567,7 +587,7 @@ impl Scene {
                     let env = match (file, radiance) {
                         (Some(f), None) => {
                             let file = dir.join(f);
-                            let (w, h, texels) = load_environment_map(&file)?;
+                            let (w, h, texels) = load_environment_map(&file, &mut data.memory)?;
                             let texels: Vec<Rgb> = texels.into_iter().map(|t| t * scale).collect();
                             let max = crate::limits::MAX_EMISSION;
                             if let Some(i) = texels
@@ -928,7 +948,20 @@ impl Scene {
                 });
             }
         }
+        // The backends' BVHs take about 64 B per triangle (one leaf per triangle and the
+        // inner nodes of a binary or wide tree over them).
+        let mut memory = data.memory;
+        memory.add(
+            "geometry",
+            crate::memory::bytes::<Vec3>(data.positions.len() as u64).saturating_add(
+                (data.indices.len() as u64).saturating_mul(
+                    (std::mem::size_of::<[u32; 3]>() + std::mem::size_of::<TriShading>() + 4 + 64)
+                        as u64,
+                ),
+            ),
+        );
         Scene {
+            memory,
             path,
             camera,
             positions: data.positions,

@@ -27,6 +27,8 @@ pub struct MeshData {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     texture_ids: HashMap<PathBuf, u32>,
+    /// The decoded textures' sizes (and the environment map's), checked as each is read.
+    pub memory: crate::memory::Estimate,
 }
 
 /// A placement applied to a mesh on load: `p' = p·scale + translate`.
@@ -263,9 +265,23 @@ impl MeshData {
         if let Some(&id) = self.texture_ids.get(path) {
             return Ok(id);
         }
-        let img = image::open(path)
-            .map_err(|e| Error::input(path, None, format!("cannot read texture: {e}")))?
-            .to_rgb8();
+        let name = path
+            .file_name()
+            .unwrap_or(path.as_os_str())
+            .to_string_lossy();
+        let memory = &mut self.memory;
+        let img = crate::input::decode_image(path, "texture", |w, h, bpp| {
+            // Kept: linear RGB texels (12 B); while loading also the decoded image and
+            // its 8-bit RGB conversion.
+            let px = w.saturating_mul(h);
+            memory.reserve(
+                format!("texture {name}"),
+                px.saturating_mul(12),
+                px.saturating_mul(bpp + 3),
+                path,
+            )
+        })?
+        .into_rgb8();
         let (w, h) = img.dimensions();
         if w == 0 || h == 0 {
             return Err(Error::input(path, None, "texture is empty"));
