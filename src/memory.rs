@@ -241,15 +241,19 @@ mod tests {
     #[test]
     fn refusal_names_the_largest_part_first() {
         let mut e = Estimate::default();
-        e.add("VPLs", 1 << 20);
+        e.add("VPLs", 1 << 30);
         e.add("texture wood.png", 5 << 30);
-        e.add("images", 2 << 20);
+        e.add("images", 2 << 30);
+        // Parts under 1% of the total are left out of the message.
+        e.add("camera", 1 << 20);
         let m = check_against(&e, 1 << 30, "loading it").expect_err("refused");
         assert!(
-            m.contains("largest first: texture wood.png 5.0 GiB, images 2.0 MiB, VPLs 1.0 MiB"),
+            m.contains(
+                "about 8.0 GiB of memory (largest first: texture wood.png 5.0 GiB, images 2.0 GiB, VPLs 1.0 GiB)"
+            ),
             "{m}"
         );
-        assert!(check_against(&e, 6 << 30, "it").is_ok());
+        assert!(check_against(&e, 9 << 30, "it").is_ok());
     }
 
     #[test]
