@@ -348,7 +348,7 @@ fn black_png(path: &Path, w: u32, h: u32) {
     let mut enc = png::Encoder::new(file, w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::Fast);
+    enc.set_compression(png::Compression::High);
     let mut writer = enc.write_header().expect("png header");
     let mut stream = writer.stream_writer().expect("png stream");
     let row = vec![0u8; 3 * w as usize];
@@ -367,7 +367,7 @@ fn huge_texture_is_refused_from_its_header() {
     let png_path = dir.join("wood.png");
     black_png(&png_path, 13_000, 13_000);
     let on_disk = std::fs::metadata(&png_path).expect("png").len();
-    assert!(on_disk < 4 << 20, "{on_disk} bytes on disk");
+    assert!(on_disk < 1 << 20, "{on_disk} bytes on disk");
     // The back wall gets the texture.
     let mtl = dir.join("CornellBox-Original.mtl");
     let text = std::fs::read_to_string(&mtl).expect("mtl");
@@ -530,5 +530,31 @@ fn inputs_that_are_not_regular_files_are_refused() {
         "mtl fifo",
         &res,
         &["CornellBox-Original.mtl: not a regular file"],
+    );
+}
+
+#[test]
+fn environment_map_is_sized_from_its_header() {
+    let dir = scratch("limits_env_memory");
+    cornell_obj(&dir);
+    let mut env = manylight::film::Film::new(64, 32);
+    env.pixels.fill(glam::Vec3::splat(0.5));
+    manylight::film::write_exr(&dir.join("sky.exr"), &env, &[]).expect("write env");
+    let scene = scene_with(
+        &dir,
+        "[[light]]\ntype = \"environment\"\nfile = \"sky.exr\"\n",
+    );
+    // 64×32 texels of 20 B kept (texels and sampling tables) is 40 KiB.
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "20000")
+            .arg("info")
+            .arg(&scene),
+        30,
+    );
+    refused(
+        "env",
+        &res,
+        &["sky.exr", "largest first: environment map sky.exr 40.0 KiB"],
     );
 }
