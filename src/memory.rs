@@ -110,17 +110,23 @@ pub fn available() -> Option<u64> {
 /// these limits, and a container killed by its cgroup dies as surely as by the kernel.
 pub fn cgroup_room() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    cgroup_room_under(&text, std::path::Path::new("/sys/fs/cgroup"))
+}
+
+/// [`cgroup_room`] for the `/proc/self/cgroup` text `cgroups` over the hierarchy mounted
+/// at `mount`.
+fn cgroup_room_under(cgroups: &str, mount: &std::path::Path) -> Option<u64> {
     let mut room: Option<u64> = None;
-    for line in text.lines() {
+    for line in cgroups.lines() {
         let mut f = line.splitn(3, ':');
         let (Some(_), Some(controllers), Some(path)) = (f.next(), f.next(), f.next()) else {
             continue;
         };
         let (root, files) = if controllers.is_empty() {
-            ("/sys/fs/cgroup", ("memory.max", "memory.current"))
+            (mount.to_path_buf(), ("memory.max", "memory.current"))
         } else if controllers.split(',').any(|c| c == "memory") {
             (
-                "/sys/fs/cgroup/memory",
+                mount.join("memory"),
                 ("memory.limit_in_bytes", "memory.usage_in_bytes"),
             )
         } else {
@@ -128,7 +134,6 @@ pub fn cgroup_room() -> Option<u64> {
         };
         // From the process's own group up to the root of the hierarchy that is mounted
         // (inside a container that root is the container's group).
-        let root = std::path::Path::new(root);
         let mut dir = root.join(path.trim_start_matches('/'));
         loop {
             let read = |name: &str| -> Option<u64> {
@@ -254,6 +259,35 @@ mod tests {
             "{m}"
         );
         assert!(check_against(&e, 9 << 30, "it").is_ok());
+    }
+
+    /// A v2 group under a parent that limits memory, and a v1 memory group.
+    #[test]
+    fn cgroup_room_is_the_tightest_limit_up_the_tree() {
+        let root = std::env::temp_dir().join(format!("manylight-cgroup-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let job = root.join("batch/job");
+        std::fs::create_dir_all(&job).expect("dirs");
+        let write = |p: std::path::PathBuf, v: &str| std::fs::write(p, v).expect("write");
+        write(job.join("memory.max"), "max\n");
+        write(job.join("memory.current"), "100\n");
+        write(root.join("batch/memory.max"), "5000\n");
+        write(root.join("batch/memory.current"), "1000\n");
+        assert_eq!(cgroup_room_under("0::/batch/job\n", &root), Some(4000));
+        assert_eq!(cgroup_room_under("0::/\n", &root), None);
+        let v1 = root.join("memory/slurm");
+        std::fs::create_dir_all(&v1).expect("dirs");
+        write(v1.join("memory.limit_in_bytes"), "8000\n");
+        write(v1.join("memory.usage_in_bytes"), "500\n");
+        write(
+            root.join("memory/memory.limit_in_bytes"),
+            "9223372036854771712\n",
+        );
+        assert_eq!(
+            cgroup_room_under("4:memory:/slurm\n1:cpu:/\n", &root),
+            Some(7500)
+        );
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]
