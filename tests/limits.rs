@@ -475,6 +475,21 @@ fn every_command_checks_memory_before_allocating() {
             "image out.exr",
         ],
     );
+    // A mesh is sized from its file before it is parsed.
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "1000")
+            .args(["info", &s]),
+        30,
+    );
+    refused(
+        "info",
+        &res,
+        &[
+            "CornellBox-Original.obj",
+            "largest first: mesh CornellBox-Original.obj",
+        ],
+    );
     assert!(!Path::new(&prep).exists());
 }
 

@@ -522,15 +522,24 @@ impl Scene {
                 return Err(check.error(&m.file, "mesh translate must be finite"));
             }
             let file = dir.join(m.file.get_ref());
-            match crate::input::regular_file(&file) {
-                Ok(_) => {}
+            let len = match crate::input::regular_file(&file) {
+                Ok(len) => len,
                 Err(crate::input::Refusal::Io(_)) => {
                     return Err(
                         check.error(&m.file, format!("mesh file '{}' not found", file.display()))
                     )
                 }
                 Err(r) => return Err(Error::input(&file, None, r.to_string())),
-            }
+            };
+            // While parsing, the OBJ's single-index vertices (up to three of 32 B for a
+            // face line of ~20 B) take up to about 5 B per byte of text; what is kept is
+            // counted as the scene's geometry once it is assembled.
+            let name = file
+                .file_name()
+                .unwrap_or(file.as_os_str())
+                .to_string_lossy();
+            data.memory
+                .reserve(format!("mesh {name}"), 0, len.saturating_mul(5), &file)?;
             let motion = match &m.motion {
                 None => None,
                 Some(md) if shutter.is_none() => {
