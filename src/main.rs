@@ -7,6 +7,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use manylight::cli::{BackendArg, Cli, Command, RenderArgs, SweepArgs};
 use manylight::error::{Error, Result};
 use manylight::film::{self, metrics};
+use manylight::light::OrientedVpl;
+use manylight::memory;
 use manylight::output::{self, Kind, Outputs};
 use manylight::render::{self, RenderConfig};
 use manylight::scene::{Overrides, Scene};
@@ -157,36 +159,18 @@ fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
     pb
 }
 
-/// Checks the render flags `render` and `sweep` share.
-fn check_render_flags(
-    spp: usize,
-    width: Option<usize>,
-    height: Option<usize>,
-    clamp: Option<f32>,
-) -> Result<()> {
+/// Checks the render flag `render` and `sweep` share that the scene file has no key for;
+/// the overrides of scene-file values (`--width`, `--vpls`, `--bounces`, `--clamp`, …) are
+/// held to the file's own limits by [`Scene::load`].
+fn check_spp(spp: usize) -> Result<()> {
     if spp == 0 {
         return Err(Error::Usage("--spp must be at least 1".into()));
-    }
-    for (name, v) in [("--width", width), ("--height", height)] {
-        if v == Some(0) || v.is_some_and(|v| v > 65_536) {
-            return Err(Error::Usage(format!("{name} must be in 1..=65536")));
-        }
-    }
-    if let Some(c) = clamp {
-        if !(c.is_finite() && c > 0.0) {
-            return Err(Error::Usage("--clamp must be finite and > 0".into()));
-        }
     }
     Ok(())
 }
 
 fn run_render(a: &RenderArgs) -> Result<()> {
-    check_render_flags(
-        a.spp,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
+    check_spp(a.spp)?;
     if !a.exposure.is_finite() {
         return Err(Error::Usage("--exposure must be finite".into()));
     }
@@ -549,18 +533,24 @@ fn run_render(a: &RenderArgs) -> Result<()> {
 }
 
 fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
-    check_render_flags(
-        1,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
     let backend = backend_kind(a.backend, a.quiet)?;
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
     let mut files = Outputs::new();
     files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
     files.declare(&a.out, Kind::Prep)?;
+    // The VPLs, their encoding and its copy in the preparation, and the trees likewise.
+    let n = render::vpl_target(&scene);
+    let mut e = scene.memory.clone();
+    e.add("VPLs", memory::bytes::<OrientedVpl>(n));
+    e.add(
+        "VPL file",
+        memory::bytes::<OrientedVpl>(n).saturating_mul(2),
+    );
+    if a.light_tree {
+        e.add("light trees", memory::light_tree_bytes(n).saturating_mul(3));
+    }
+    memory::check_for(&e, "this preparation", &scene.path)?;
     let t = std::time::Instant::now();
     let vis = render::build_backend(&scene, backend)?;
     let (lights, generate) = render::lights_for(&scene, vis.as_ref(), None)?;
@@ -590,6 +580,25 @@ fn run_merge(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
     if let Some(p) = png {
         files.declare(p, Kind::Png)?;
     }
+    // The merged film (and its PNG) plus one part's pixels at a time.
+    let mut e = memory::Estimate::default();
+    let mut largest = (0u64, None);
+    let mut merged_px = 0u64;
+    for p in parts {
+        let (w, h) = film::exr_dimensions(p)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        merged_px = merged_px.saturating_add(px);
+        if px >= largest.0 {
+            largest = (px, Some(p));
+        }
+    }
+    e.add("merged image", merged_px.saturating_mul(12 + 3));
+    if let (px, Some(p)) = largest {
+        e.add(format!("part {}", file_name(p)), px.saturating_mul(12));
+    }
+    if let Some(first) = parts.first() {
+        memory::check_for(&e, "this merge", first)?;
+    }
     let (merged, meta) = manylight::tile::merge(parts)?;
     film::stage_exr(&mut files, out, &merged, &meta)?;
     if let Some(p) = png {
@@ -601,6 +610,7 @@ fn run_merge(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
 
 /// `diff --exact`: bit identity of the pixel data.
 fn run_exact(image: &Path, reference: &Path) -> Result<()> {
+    check_images(image, reference, 0)?;
     let (a, b) = (film::read_exr(image)?, film::read_exr(reference)?);
     if (a.width, a.height) != (b.width, b.height) {
         return Err(Error::input(
@@ -672,12 +682,7 @@ fn parse_values(text: &str) -> Result<(SolverKind, Vec<f64>)> {
 }
 
 fn run_sweep(a: &SweepArgs) -> Result<()> {
-    check_render_flags(
-        a.spp,
-        a.scene_overrides.width,
-        a.scene_overrides.height,
-        a.scene_overrides.clamp,
-    )?;
+    check_spp(a.spp)?;
     if a.methods.is_empty() {
         return Err(Error::Usage("--methods is empty".into()));
     }
@@ -722,6 +727,38 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
             )?;
         }
     }
+    let settings = SolverSettings {
+        lightcuts: LightcutsSettings {
+            max_cut: a.max_cut,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    // The costliest method's render, plus the reference and one run's image held beside it.
+    let mut e = a
+        .methods
+        .iter()
+        .map(|&method| {
+            render::memory_estimate(
+                &scene,
+                &RenderConfig {
+                    method,
+                    settings,
+                    backend: BackendKind::Bvh,
+                    spp: a.spp,
+                    load_vpls: a.load_vpls.clone(),
+                    load_prep: None,
+                    region: None,
+                },
+            )
+        })
+        .max_by_key(memory::Estimate::total)
+        .unwrap_or_default();
+    e.add(
+        "reference and run images",
+        (w as u64 * h as u64).saturating_mul(2 * 12),
+    );
+    memory::check_for(&e, "this sweep", &a.scene)?;
     let reference = match &a.reference {
         None => None,
         Some(p) => {
@@ -755,13 +792,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         gather: &gather,
         lights: &lights,
         vis: vis.as_ref(),
-        settings: SolverSettings {
-            lightcuts: LightcutsSettings {
-                max_cut: a.max_cut,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
+        settings,
     };
     let len = manylight::sweep::progress_len(w * h, &runs, reference.is_some(), a.repeat);
     let pb = progress_bar(len, a.quiet);
@@ -935,6 +966,29 @@ fn run_info(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The last component of `p`, for naming a part of an estimate.
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .unwrap_or(p.as_os_str())
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Checks, from their headers, that the two images of a comparison fit in memory with
+/// `per_pixel` bytes of working buffers over the first.
+fn check_images(a: &Path, b: &Path, per_pixel: u64) -> Result<()> {
+    let mut e = memory::Estimate::default();
+    for (i, p) in [a, b].into_iter().enumerate() {
+        let (w, h) = film::exr_dimensions(p)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        e.add(format!("image {}", file_name(p)), px.saturating_mul(12));
+        if i == 0 {
+            e.add("error metrics", px.saturating_mul(per_pixel));
+        }
+    }
+    memory::check_for(&e, "this comparison", a)
+}
+
 fn run_diff(
     a: &Path,
     b: &Path,
@@ -947,6 +1001,13 @@ fn run_diff(
     if let Some(p) = error_image {
         files.declare(p, Kind::Png)?;
     }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::Usage(format!(
+            "--error-scale must be finite and > 0, got {scale}"
+        )));
+    }
+    // Relative errors, their sorted copy for percentiles and the SSIM luminance planes.
+    check_images(a, b, 32)?;
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {

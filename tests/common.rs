@@ -198,9 +198,32 @@ impl RunOk for std::process::Command {
 /// Writes `film` with the exr crate directly: `film::write_exr` refuses NaN and Inf pixels,
 /// and readers must still be tested on files that hold them.
 pub fn write_raw_exr(path: &Path, film: &manylight::film::Film) {
-    exr::prelude::write_rgb_file(path, film.width, film.height, |x, y| {
-        let p = film.get(x, y);
+    write_raw_exr_with(path, film, &[]);
+}
+
+/// [`write_raw_exr`] with string attributes (e.g. a part's metadata).
+pub fn write_raw_exr_with(path: &Path, film: &manylight::film::Film, meta: &[(String, String)]) {
+    use exr::prelude::*;
+    let mut attributes = LayerAttributes::default();
+    for (k, v) in meta {
+        attributes.other.insert(
+            Text::from_slice_unchecked(k.as_bytes()),
+            AttributeValue::Text(Text::from_slice_unchecked(v.as_bytes())),
+        );
+    }
+    let w = film.width;
+    let pixels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+        let p = film.pixels[pos.y() * w + pos.x()];
         (p.x, p.y, p.z)
-    })
-    .expect("write raw EXR");
+    });
+    let layer = Layer::new(
+        (film.width, film.height),
+        attributes,
+        Encoding::FAST_LOSSLESS,
+        pixels,
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .expect("write raw EXR");
 }

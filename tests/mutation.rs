@@ -1253,7 +1253,7 @@ fn huge_coordinates_are_refused() {
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, OBJ_SCENE).expect("scene");
     std::fs::write(dir.join("m.obj"), OBJ.replace("v 1 0 1", "v 1 1e29 1")).expect("obj");
-    assert_names(Scene::load(&scene, &Overrides::default()), "m.obj", "1e18");
+    assert_names(Scene::load(&scene, &Overrides::default()), "m.obj", "1e8");
     std::fs::write(dir.join("m.obj"), OBJ).expect("obj");
     let text = format!(
         "{OBJ_SCENE}[[light]]\ntype = \"point\"\nposition = [0.0, 3e38, 0.0]\nintensity = [1.0, 1.0, 1.0]\n"
@@ -1275,8 +1275,8 @@ fn environment_map_overflowing_its_scale_is_refused() {
     std::fs::write(dir.join("scene.toml"), env_scene("exr")).expect("scene");
     assert_names(
         Scene::load(&dir.join("scene.toml"), &Overrides::default()),
-        "scene.toml:",
-        "overflows",
+        "env.exr",
+        "at most 1e12",
     );
 }
 

@@ -203,6 +203,9 @@ pub struct Scene {
     pub inputs: Vec<PathBuf>,
     /// Each mesh file with the index of its first vertex in `positions`.
     pub mesh_files: Vec<(PathBuf, usize)>,
+    /// What the scene holds in memory (textures, environment map, geometry and its
+    /// acceleration structure), the start of every command's [`crate::memory::Estimate`].
+    pub memory: crate::memory::Estimate,
 }
 
 /// The surface at a ray hit.
@@ -215,16 +218,6 @@ pub struct SurfacePoint {
     pub ns: Vec3,
     pub bsdf: Bsdf,
     pub triangle: u32,
-}
-
-/// Largest coordinate magnitude of a vertex or light position. Embree refuses vertices
-/// beyond about 1.8e18, and past ~1e19 the scene diagonal (from which every ray offset is
-/// derived) overflows to infinity; 1e18 keeps both safe with room for motion and scale.
-pub const MAX_COORD: f32 = 1e18;
-
-/// Whether `p` is finite and within [`MAX_COORD`] on every axis.
-pub fn within_range(p: Vec3) -> bool {
-    p.is_finite() && p.abs().max_element() <= MAX_COORD
 }
 
 /// Directional VPLs an environment light becomes when `[vpl] env_count` is not given.
@@ -298,21 +291,38 @@ fn load_medium(
     Ok(Some(Medium::new(sigma_a, sigma_s, region, samples)))
 }
 
-/// Reads a lat-long environment map: OpenEXR, or Radiance `.hdr` by extension.
-fn load_environment_map(path: &Path) -> Result<(usize, usize, Vec<Rgb>)> {
+/// Reads a lat-long environment map: OpenEXR, or Radiance `.hdr` by extension. Its size
+/// is reserved in `memory` from the header before the texels are decoded: kept are the
+/// texels (12 B) and the per-row sampling tables over them (8 B per texel,
+/// [`Environment`]); a Radiance file's decoded image is transient.
+fn load_environment_map(
+    path: &Path,
+    memory: &mut crate::memory::Estimate,
+) -> Result<(usize, usize, Vec<Rgb>)> {
     let is_hdr = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("hdr"));
+    let name = format!(
+        "environment map {}",
+        path.file_name()
+            .unwrap_or(path.as_os_str())
+            .to_string_lossy()
+    );
     let (w, h, texels) = if is_hdr {
-        let img = image::open(path)
-            .map_err(|e| Error::input(path, None, format!("cannot read environment map: {e}")))?
-            .to_rgb32f();
+        let img = crate::input::decode_image(path, "environment map", |w, h, bpp| {
+            let px = w.saturating_mul(h);
+            memory.reserve(name, px.saturating_mul(20), px.saturating_mul(bpp), path)
+        })?
+        .into_rgb32f();
         let (w, h) = (img.width() as usize, img.height() as usize);
         let texels = img.pixels().map(|p| Rgb::new(p[0], p[1], p[2])).collect();
         (w, h, texels)
     } else {
-        let f = crate::film::read_exr(path)
-            .map_err(|e| Error::input(path, None, format!("cannot read environment map: {e}")))?;
+        let cannot = |e| Error::input(path, None, format!("cannot read environment map: {e}"));
+        let (w, h) = crate::film::exr_dimensions(path).map_err(cannot)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        memory.reserve(name, px.saturating_mul(20), 0, path)?;
+        let f = crate::film::read_exr(path).map_err(cannot)?;
         (f.width, f.height, f.pixels)
     };
     if w == 0 || h == 0 {
@@ -333,6 +343,67 @@ fn load_environment_map(path: &Path) -> Result<(usize, usize, Vec<Rgb>)> {
         ));
     }
     Ok((w, h, texels))
+}
+
+/// Refuses a light whose position or emitted value is finite but beyond
+/// [`crate::limits`]' bounds (where the renderer's arithmetic would overflow); `value` is
+/// the emitted quantity's name and value. Directional lights pass the origin.
+fn out_of_bounds(
+    check: &Checker<'_>,
+    at: &toml::Spanned<LightDesc>,
+    what: &str,
+    position: Vec3,
+    (name, value): (&str, Rgb),
+) -> Result<()> {
+    use crate::limits::{emission_ok, emission_rule, position_ok, position_rule, MAX_EMISSION};
+    if !position_ok(position) {
+        return Err(check.error(
+            at,
+            format!(
+                "{what}: position {:?} {}",
+                position.to_array(),
+                position_rule()
+            ),
+        ));
+    }
+    if !emission_ok(value, MAX_EMISSION) {
+        return Err(check.error(
+            at,
+            format!(
+                "{what}: {name} {:?} {}",
+                value.to_array(),
+                emission_rule(MAX_EMISSION)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The final value of an integer setting the command line may override: the flag's value
+/// when given, else the scene file's, held to one `range` whatever the source (the ranges
+/// are [`crate::limits`]'s). A refusal names the flag, or the file and line of the key.
+fn setting<T: TryInto<i64> + Copy + std::fmt::Display>(
+    check: &Checker<'_>,
+    (flag, flag_name): (Option<T>, &str),
+    (key, key_name): (&toml::Spanned<i64>, &str),
+    range: std::ops::RangeInclusive<i64>,
+) -> Result<i64> {
+    let (lo, hi) = (range.start(), range.end());
+    match flag {
+        Some(f) => f
+            .try_into()
+            .ok()
+            .filter(|n| range.contains(n))
+            .ok_or_else(|| Error::Usage(format!("{flag_name} must be in {lo}..={hi}, got {f}"))),
+        None => {
+            let n = *key.get_ref();
+            if range.contains(&n) {
+                Ok(n)
+            } else {
+                Err(check.error(key, format!("{key_name} must be in {lo}..={hi}, got {n}")))
+            }
+        }
+    }
 }
 
 impl Scene {
@@ -361,20 +432,20 @@ impl Scene {
 
         // Camera.
         let c = &desc.camera;
-        let dim = |v: &toml::Spanned<i64>, name: &str| -> Result<usize> {
-            match *v.get_ref() {
-                n @ 1..=65_536 => Ok(n as usize),
-                n => Err(check.error(v, format!("camera.{name} must be in 1..=65536, got {n}"))),
-            }
-        };
-        let width = match ov.width {
-            Some(w) => w,
-            None => dim(&c.width, "width")?,
-        };
-        let height = match ov.height {
-            Some(h) => h,
-            None => dim(&c.height, "height")?,
-        };
+        let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let width = setting(
+            &check,
+            (ov.width, "--width"),
+            (&c.width, "camera.width"),
+            dims.clone(),
+        )?;
+        let height = setting(
+            &check,
+            (ov.height, "--height"),
+            (&c.height, "camera.height"),
+            dims,
+        )?;
+        let (width, height) = (width as usize, height as usize);
         let fov = *c.fov_y.get_ref();
         if !(fov > 0.0 && fov < 180.0) {
             return Err(check.error(
@@ -391,10 +462,14 @@ impl Scene {
             ("position", pos, &c.position),
             ("target", target, &c.target),
         ] {
-            if !within_range(v) {
+            if !crate::limits::position_ok(v) {
                 return Err(check.error(
                     at,
-                    format!("camera.{name} must be finite and within ±{MAX_COORD:e}, got {v}"),
+                    format!(
+                        "camera.{name} {}, got {:?}",
+                        crate::limits::position_rule(),
+                        v.to_array()
+                    ),
                 ));
             }
         }
@@ -452,11 +527,24 @@ impl Scene {
                 return Err(check.error(&m.file, "mesh translate must be finite"));
             }
             let file = dir.join(m.file.get_ref());
-            if !file.is_file() {
-                return Err(
-                    check.error(&m.file, format!("mesh file '{}' not found", file.display()))
-                );
-            }
+            let len = match crate::input::regular_file(&file) {
+                Ok(len) => len,
+                Err(crate::input::Refusal::Io(_)) => {
+                    return Err(
+                        check.error(&m.file, format!("mesh file '{}' not found", file.display()))
+                    )
+                }
+                Err(r) => return Err(Error::input(&file, None, r.to_string())),
+            };
+            // While parsing, the OBJ's single-index vertices (up to three of 32 B for a
+            // face line of ~20 B) take up to about 5 B per byte of text; what is kept is
+            // counted as the scene's geometry once it is assembled.
+            let name = file
+                .file_name()
+                .unwrap_or(file.as_os_str())
+                .to_string_lossy();
+            data.memory
+                .reserve(format!("mesh {name}"), 0, len.saturating_mul(5), &file)?;
             let motion = match &m.motion {
                 None => None,
                 Some(md) if shutter.is_none() => {
@@ -477,12 +565,15 @@ impl Scene {
             _ => None,
         };
         if let Some(m) = &scene_motion {
-            if !m.positions.iter().all(|&p| within_range(p)) {
+            if !m.positions.iter().all(|&p| crate::limits::position_ok(p)) {
                 let at = desc.mesh.iter().find_map(|m| m.motion.as_ref());
                 return Err(Error::input(
                     path,
                     at.map(|md| line_of(text, md.span().start)),
-                    format!("mesh.motion moves a vertex beyond ±{MAX_COORD:e}"),
+                    format!(
+                        "mesh.motion moves a vertex beyond ±{:e}",
+                        crate::limits::MAX_COORDINATE
+                    ),
                 ));
             }
         }
@@ -523,15 +614,28 @@ impl Scene {
                     }
                     let env = match (file, radiance) {
                         (Some(f), None) => {
-                            env_file = Some(dir.join(f));
-                            let (w, h, texels) = load_environment_map(&dir.join(f))?;
-                            Environment::new(
-                                w,
-                                h,
-                                texels.into_iter().map(|t| t * scale).collect(),
-                                rotation.to_radians(),
-                                env_count,
-                            )
+                            let file = dir.join(f);
+                            env_file = Some(file.clone());
+                            let (w, h, texels) = load_environment_map(&file, &mut data.memory)?;
+                            let texels: Vec<Rgb> = texels.into_iter().map(|t| t * scale).collect();
+                            let max = crate::limits::MAX_EMISSION;
+                            if let Some(i) = texels
+                                .iter()
+                                .position(|&t| !crate::limits::emission_ok(t, max))
+                            {
+                                return Err(Error::input(
+                                    &file,
+                                    None,
+                                    format!(
+                                        "environment map texel ({}, {}) times scale {scale} is {:?}, which {}",
+                                        i % w,
+                                        i / w,
+                                        texels[i].to_array(),
+                                        crate::limits::emission_rule(max)
+                                    ),
+                                ));
+                            }
+                            Environment::new(w, h, texels, rotation.to_radians(), env_count)
                         }
                         (None, Some(r)) => {
                             let r = Rgb::from(*r) * scale;
@@ -540,6 +644,7 @@ impl Scene {
                                     check.error(l, "environment: radiance must be finite and >= 0")
                                 );
                             }
+                            out_of_bounds(&check, l, "environment", Vec3::ZERO, ("radiance", r))?;
                             Environment::constant(r, env_count)
                         }
                         _ => {
@@ -595,6 +700,22 @@ impl Scene {
                             "sun_sky: scales, sun_radius_scale and sun_irradiance must be finite and >= 0",
                         ));
                     }
+                    out_of_bounds(
+                        &check,
+                        l,
+                        "sun_sky",
+                        Vec3::ZERO,
+                        ("sun_irradiance × sun_scale", e * kn),
+                    )?;
+                    if ks > crate::limits::MAX_EMISSION {
+                        return Err(check.error(
+                            l,
+                            format!(
+                                "sun_sky: sky_scale {ks:e} {}",
+                                crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                            ),
+                        ));
+                    }
                     let sky = crate::light::sky::Sky::new(sun, t);
                     let (w, h) = (256, 128);
                     let texels = sky.tabulate(w, h).into_iter().map(|c| c * ks).collect();
@@ -632,12 +753,13 @@ impl Scene {
                             check.error(l, "spot light: direction must be finite and non-zero")
                         );
                     };
-                    if !within_range(p) || !i.is_finite() || i.min_element() < 0.0 {
+                    if !crate::limits::position_ok(p) || !i.is_finite() || i.min_element() < 0.0 {
                         return Err(check.error(
                             l,
-                            "spot light: position must be finite (within ±1e18) and intensity finite and >= 0",
+                            "spot light: position must be finite (within ±1e8) and intensity finite and >= 0",
                         ));
                     }
+                    out_of_bounds(&check, l, "spot light", p, ("intensity", i))?;
                     if !(outer.is_finite()
                         && inner.is_finite()
                         && 0.0 < outer
@@ -663,12 +785,13 @@ impl Scene {
                     intensity,
                 } => {
                     let (p, i) = (Vec3::from(position), Rgb::from(intensity));
-                    if !within_range(p) || !i.is_finite() || i.min_element() < 0.0 {
+                    if !crate::limits::position_ok(p) || !i.is_finite() || i.min_element() < 0.0 {
                         return Err(check.error(
                             l,
-                            "point light: position must be finite (within ±1e18) and intensity finite and >= 0",
+                            "point light: position must be finite (within ±1e8) and intensity finite and >= 0",
                         ));
                     }
+                    out_of_bounds(&check, l, "point light", p, ("intensity", i))?;
                     point_lights.push(PointLight {
                         position: p,
                         intensity: i,
@@ -691,6 +814,13 @@ impl Scene {
                             check.error(l, "directional light: irradiance must be finite and >= 0")
                         );
                     }
+                    out_of_bounds(
+                        &check,
+                        l,
+                        "directional light",
+                        Vec3::ZERO,
+                        ("irradiance", e),
+                    )?;
                     directional.push(DirectionalSource {
                         direction: d,
                         irradiance: e,
@@ -701,25 +831,25 @@ impl Scene {
 
         // VPL settings.
         let v = &desc.vpl;
-        let count = match (ov.vpls, *v.count.get_ref()) {
-            (Some(n), _) => n,
-            (None, n) if n >= 0 => n as usize,
-            (None, n) => {
-                return Err(check.error(&v.count, format!("vpl.count must be >= 0, got {n}")))
-            }
-        };
-        let max_bounces = match (ov.bounces, *v.max_bounces.get_ref()) {
-            (Some(b), _) => b,
-            (None, b @ 0..=1000) => b as u32,
-            (None, b) => {
-                return Err(check.error(
-                    &v.max_bounces,
-                    format!("vpl.max_bounces must be in 0..=1000, got {b}"),
-                ))
-            }
-        };
+        let count = setting(
+            &check,
+            (ov.vpls, "--vpls"),
+            (&v.count, "vpl.count"),
+            0..=crate::limits::MAX_VPLS as i64,
+        )? as usize;
+        let max_bounces = setting(
+            &check,
+            (ov.bounces, "--bounces"),
+            (&v.max_bounces, "vpl.max_bounces"),
+            0..=i64::from(crate::limits::MAX_BOUNCES),
+        )? as u32;
         let clamp = match (ov.clamp, &v.clamp) {
-            (Some(c), _) => Some(c),
+            (Some(c), _) if c.is_finite() && c > 0.0 => Some(c),
+            (Some(c), _) => {
+                return Err(Error::Usage(format!(
+                    "--clamp must be finite and > 0, got {c}"
+                )))
+            }
             (None, Some(c)) if *c.get_ref() > 0.0 && c.get_ref().is_finite() => Some(*c.get_ref()),
             (None, Some(c)) => return Err(check.error(c, "vpl.clamp must be finite and > 0")),
             (None, None) => None,
@@ -860,7 +990,20 @@ impl Scene {
                 });
             }
         }
+        // The backends' BVHs take about 64 B per triangle (one leaf per triangle and the
+        // inner nodes of a binary or wide tree over them).
+        let mut memory = data.memory;
+        memory.add(
+            "geometry",
+            crate::memory::bytes::<Vec3>(data.positions.len() as u64).saturating_add(
+                (data.indices.len() as u64).saturating_mul(
+                    (std::mem::size_of::<[u32; 3]>() + std::mem::size_of::<TriShading>() + 4 + 64)
+                        as u64,
+                ),
+            ),
+        );
         Scene {
+            memory,
             path: path.clone(),
             camera,
             positions: data.positions,
