@@ -347,10 +347,9 @@ impl Outputs {
             ));
         }
         // The directory must accept a new file now, not after the work is done.
-        drop(
-            create_temp(&anchor, name)
-                .map_err(|e| FilmError::io(path, "write in the output directory of", e))?,
-        );
+        let (probe, named) = create_temp(&anchor)
+            .map_err(|e| FilmError::io(path, "write in the output directory of", e))?;
+        remove_temp(Temp { file: probe, named });
         self.declared.push(Declared { id, anchor });
         Ok(())
     }
@@ -371,8 +370,7 @@ impl Outputs {
             return Err(refuse(path, "internal: output written twice"));
         }
         let d = &self.declared[output];
-        let name = path.file_name().unwrap_or_default();
-        let (file, named) = create_temp(&d.anchor, name)
+        let (file, named) = create_temp(&d.anchor)
             .map_err(|e| FilmError::io(path, "create a temporary file for", e))?;
         // Owned by `self.staged` from here on, so that a failure leaves nothing behind.
         self.staged.push(Staged {
@@ -442,7 +440,7 @@ impl Outputs {
                 remove_temp(s.temp);
                 continue;
             }
-            match name_temp(s.temp, &dir, target) {
+            match name_temp(s.temp, &dir) {
                 Ok(p) => named.push((s.output, p)),
                 Err(e) => failure = Some(FilmError::io(&d.id.shown, "write", e)),
             }
@@ -527,20 +525,16 @@ pub fn write_one(
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
-fn temp_name(target_name: &std::ffi::OsStr) -> OsString {
+/// A hidden temporary name, short whatever the target's (a name near the 255-byte limit
+/// must not fail at commit).
+fn temp_name() -> OsString {
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut s = OsString::from(".");
-    s.push(target_name);
-    s.push(format!(".manylight-{}-{n}.tmp", std::process::id()));
-    s
+    OsString::from(format!(".manylight-{}-{n}.tmp", std::process::id()))
 }
 
 /// A new temporary file in `dir`: unnamed where the system allows (`None`), else a hidden
 /// file registered for removal on a signal (`Some(path)`).
-fn create_temp(
-    dir: &Path,
-    target_name: &std::ffi::OsStr,
-) -> io::Result<(fs::File, Option<PathBuf>)> {
+fn create_temp(dir: &Path) -> io::Result<(fs::File, Option<PathBuf>)> {
     #[cfg(target_os = "linux")]
     {
         use rustix::fs::{Mode, OFlags};
@@ -556,7 +550,7 @@ fn create_temp(
             Err(e) => return Err(e.into()),
         }
     }
-    let path = dir.join(temp_name(target_name));
+    let path = dir.join(temp_name());
     register_named(&path);
     match fs::OpenOptions::new()
         .write(true)
@@ -573,13 +567,12 @@ fn create_temp(
 
 /// Gives a staged temporary a hidden name in `dir` (the target's directory), ready to be
 /// renamed onto `target`.
-fn name_temp(temp: Temp, dir: &Path, target: &Path) -> io::Result<PathBuf> {
-    let target_name = target.file_name().unwrap_or_default();
+fn name_temp(temp: Temp, dir: &Path) -> io::Result<PathBuf> {
     if let Some(p) = temp.named {
         if p.parent() == Some(dir) {
             return Ok(p);
         }
-        let to = dir.join(temp_name(target_name));
+        let to = dir.join(temp_name());
         register_named(&to);
         let r = fs::rename(&p, &to);
         forget_named(&p);
@@ -588,7 +581,7 @@ fn name_temp(temp: Temp, dir: &Path, target: &Path) -> io::Result<PathBuf> {
     #[cfg(target_os = "linux")]
     {
         use std::os::fd::AsRawFd;
-        let to = dir.join(temp_name(target_name));
+        let to = dir.join(temp_name());
         register_named(&to);
         let fd_path = format!("/proc/self/fd/{}", temp.file.as_raw_fd());
         let r = rustix::fs::linkat(
@@ -842,6 +835,14 @@ mod tests {
         assert!(out.declare(&d.join("dangling.exr"), Kind::Exr).is_err());
         fs::write(d.join("file"), "").expect("write");
         assert!(out.declare(&d.join("file/x.exr"), Kind::Exr).is_err());
+    }
+
+    #[test]
+    fn a_name_at_the_length_limit_commits() {
+        let d = scratch("long");
+        let name = format!("{}.json", "n".repeat(250));
+        write_one(&d.join(&name), Kind::Json, text("x")).expect("255-byte name");
+        assert_eq!(listing(&d), vec![name]);
     }
 
     #[test]
