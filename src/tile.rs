@@ -4,8 +4,8 @@
 //! do not belong together.
 //!
 //! Why the parts are bit-identical to a single render: gather points and every solver's
-//! random streams are keyed by (seed, pixel, sample) or by global indices (DESIGN.md rule
-//! 8), never by the thread or the tile. Each task computes the same global state as the
+//! random streams are keyed by (seed, pixel, sample) or by global indices,
+//! never by the thread or the tile. Each task computes the same global state as the
 //! full render (the gather buffer of the whole image, the matrix methods' rows, slices and
 //! clusters) and writes only the pixels of its [`Region`]; solvers may skip work whose
 //! output lies wholly outside it ([`crate::solver::Frame::region`]), and whatever they

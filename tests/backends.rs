@@ -1,4 +1,4 @@
-//! Cross-checks of the visibility backends (DESIGN.md rule 4): Embree (every batch mode),
+//! Cross-checks of the backends (every fast path has a slow twin): Embree (every batch mode),
 //! the obvhs BVH and brute force agree on occlusion and closest hits of random non-grazing
 //! segments and rays; invalid rays never crash a backend and count as unoccluded misses.
 //!

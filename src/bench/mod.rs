@@ -296,7 +296,7 @@ pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::error::Result<S
     }
     if opts.wants(Section::Scaling) {
         // The Cornell box at 256², the size of the 2013 C++ Lightcuts measurement that
-        // issue 3 compares against (the tree build weighs more on smaller images).
+        // these results compare against (the tree build weighs more on smaller images).
         let (sc_c, sc_w) = if opts.quick { (64, 96) } else { (256, 192) };
         let scenes_s = scenes(&tmp, sc_c, sc_w, &mut ignore);
         push(scaling::section(&scenes_s, opts, backend), &mut report);

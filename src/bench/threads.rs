@@ -1,6 +1,6 @@
 //! One worker thread against all of them (two on the development VM), per method, on the
-//! same inputs; and whether the two images are bit-identical (they must be: DESIGN.md
-//! rule 8).
+//! same inputs; and whether the two images are bit-identical (they must be: random
+//! streams are keyed by seed, pixel and index, never by the thread).
 
 use super::{median, BenchScene, Options, Table};
 use crate::gather;

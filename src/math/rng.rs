@@ -1,6 +1,6 @@
 //! Keyed random numbers: a stream is a pure function of `(seed, domain, index)`, so every
 //! pixel, sample and light path draws the same numbers whatever the thread count or tile
-//! split (DESIGN.md rule 8; pbrt-v4 `samplers.h` hashes the pixel and sample index likewise).
+//! split (pbrt-v4 `samplers.h` hashes the pixel and sample index likewise).
 
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};

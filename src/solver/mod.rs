@@ -1,6 +1,6 @@
 //! Many-light solvers: each turns gather points and a [`LightSet`] into an image.
 //!
-//! The [`Solver`] trait is dispatched once per render (DESIGN.md rule 2); inside, solvers
+//! The [`Solver`] trait is dispatched once per render, never per light; inside, solvers
 //! evaluate lights with the static helpers of [`shading`] and submit shadow rays in
 //! batches through [`Visibility::occluded_batch`].
 

@@ -1,4 +1,4 @@
-//! Embree 3 backend: a small RAII wrapper over `embree-sys` (DESIGN.md rule 9).
+//! Embree 3 backend: a small RAII wrapper over `embree-sys`, the only unsafe code in the crate.
 //!
 //! * One device per process, created on first use and never released (a [`OnceLock`]); its
 //!   error callback is installed right after `rtcNewDevice` and records the message in a
@@ -7,7 +7,7 @@
 //!   buffers are *shared*: they are owned by the wrapper and outlive the scene.
 //! * Every ray is checked before it reaches Embree: Debian's Embree is built with assertions
 //!   on and aborts the process on a NaN/inf origin or direction, a NaN `tfar` or `tnear < 0`
-//!   (DESIGN.md, "Facts checked on this machine"). Invalid rays are unoccluded and miss.
+//!   (checked against Debian's libembree3). Invalid rays are unoccluded and miss.
 //! * Occlusion batches go through packets, single rays or streams ([`BatchMode`]); the
 //!   default is the fastest one measured on incoherent shadow segments (see
 //!   `benches/visibility.rs` and [`BatchMode::default`]).

@@ -1,6 +1,6 @@
 //! Ray queries against the scene's triangles: batched shadow-ray occlusion and closest hit.
 //!
-//! One trait, three implementations (DESIGN.md rule 4: every fast path has a slow twin):
+//! One trait, three implementations (every fast path has a slow twin that checks it):
 //!
 //! * [`embree`] — Debian's Embree 3 through `embree-sys` (only when built with it),
 //! * [`bvh`] — a pure-Rust obvhs CWBVH, the fallback and the cross-check,
