@@ -72,8 +72,8 @@ pub enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
-        /// Only check that the pixel data are bit-identical (metadata ignored); exit 2
-        /// naming the first differing pixel otherwise.
+        /// Only check that the pixel data are bit-identical (metadata ignored); exit 1
+        /// naming the first differing pixel when they are not (2 for errors).
         #[arg(long)]
         exact: bool,
         /// Write a false-colour image of the per-pixel relative error.
@@ -111,8 +111,8 @@ pub struct RenderArgs {
     #[arg(long, short, value_name = "OUT.exr")]
     pub out: PathBuf,
     /// Also write a tone-mapped sRGB PNG (default path: OUT with extension .png; give
-    /// another as `--png=FILE.png`).
-    #[arg(long, value_name = "FILE.png", num_args = 0..=1, require_equals = true)]
+    /// another as `--png FILE.png` or `--png=FILE.png`).
+    #[arg(long, value_name = "FILE.png", num_args = 0..=1)]
     pub png: Option<Option<PathBuf>>,
     /// Exposure for the PNG in stops (pixel values are multiplied by 2^exposure).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -120,8 +120,6 @@ pub struct RenderArgs {
     /// Write statistics (times, VPL counts, shadow rays) as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
-    #[command(flatten)]
-    pub scene_overrides: SceneOverrideArgs,
     /// Camera samples per pixel (jittered, stratified when > 1).
     #[arg(long, default_value_t = 1)]
     pub spp: usize,
@@ -140,15 +138,18 @@ pub struct RenderArgs {
     /// render gives, bit for bit.
     #[arg(long, value_name = "K/N")]
     pub tile: Option<String>,
+    /// Print no progress or summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+    // The flattened groups come last: each sets the help heading of what follows it.
+    #[command(flatten)]
+    pub scene_overrides: SceneOverrideArgs,
     #[command(flatten)]
     pub lightcuts: LightcutsArgs,
     #[command(flatten)]
     pub matrix: MatrixArgs,
     #[command(flatten)]
     pub ic: IcArgs,
-    /// Print no progress or summary.
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 /// `manylight prepare`: the scene options that decide the VPLs (as `render` has them).
@@ -162,8 +163,6 @@ pub struct PrepareArgs {
     /// Visibility backend [default: embree when built with it, else bvh].
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    #[command(flatten)]
-    pub scene_overrides: SceneOverrideArgs,
     /// Also build and store the light trees (Lightcuts reuses them; ~5 s per 10⁶ VPLs
     /// saved per task, 64 B per node in the file).
     #[arg(long)]
@@ -171,10 +170,13 @@ pub struct PrepareArgs {
     /// Print no summary.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub scene_overrides: SceneOverrideArgs,
 }
 
 /// Lightcuts settings (Walter et al. 2005); the defaults are the paper's.
 #[derive(Args, Debug)]
+#[command(next_help_heading = "Lightcuts and Multidimensional Lightcuts")]
 pub struct LightcutsArgs {
     /// Lightcuts and mdlc: relative error threshold of a cut (paper: 0.02, from Weber's law).
     #[arg(long, default_value_t = 0.02)]
@@ -244,8 +246,6 @@ pub struct SweepArgs {
     /// Visibility backend [default: embree when built with it, else bvh].
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    #[command(flatten)]
-    pub scene_overrides: SceneOverrideArgs,
     /// Camera samples per pixel.
     #[arg(long, default_value_t = 1)]
     pub spp: usize,
@@ -258,10 +258,13 @@ pub struct SweepArgs {
     /// Print no progress or summary.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub scene_overrides: SceneOverrideArgs,
 }
 
 /// Matrix methods: MRCS (Hašan et al. 2007) and LightSlice (Ou & Pellacini 2011).
 #[derive(Args, Debug)]
+#[command(next_help_heading = "Matrix methods (mrcs, lightslice)")]
 pub struct MatrixArgs {
     /// MRCS: sampled rows (gather points) of the reduced matrix (paper: 300). The reduced
     /// matrix takes rows × lights × 4 bytes.
@@ -289,6 +292,7 @@ pub struct MatrixArgs {
 
 /// Importance Caching (Georgiev et al. 2012).
 #[derive(Args, Debug)]
+#[command(next_help_heading = "Importance caching")]
 pub struct IcArgs {
     /// Importance caching: records (gather points with a full, visibility-aware matrix
     /// row; at most 24 bytes per light each).
@@ -309,6 +313,7 @@ pub struct IcArgs {
 /// Command-line values that override the scene file (shared by `render`, `prepare` and
 /// `sweep`).
 #[derive(Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Scene (overrides the scene file)")]
 pub struct SceneOverrideArgs {
     /// Target VPL count (overrides `[vpl] count`).
     #[arg(long)]

@@ -1,6 +1,6 @@
 //! Errors. Everything that comes from user input (scene files, OBJ/MTL, images, CLI values)
 //! is an [`Error::Input`] naming the file (and line where there is one); `main` prints the
-//! chain on one line and exits with code 2 (DESIGN.md rule 7).
+//! chain on one line and exits with code 2, so scripts tell bad input from a crash.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -35,6 +35,9 @@ pub enum Error {
     /// Visibility backend construction.
     #[error(transparent)]
     Backend(#[from] crate::visibility::BackendError),
+    /// Two images that were to be identical are not (`diff --exact`): exit code 1.
+    #[error("{0}")]
+    Differ(String),
     /// Writing an output.
     #[error("{path}: {source}")]
     Io {

@@ -122,7 +122,7 @@ fn main() -> ExitCode {
             eprintln!("manylight: error: {e}");
             ExitCode::from(match e {
                 Error::Input { .. } | Error::Usage(_) | Error::Film(_) | Error::Backend(_) => 2,
-                Error::Io { .. } => 1,
+                Error::Io { .. } | Error::Differ(_) => 1,
             })
         }
     }
@@ -605,6 +605,13 @@ fn run_merge(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
         film::stage_png(&mut files, p, &merged, 0.0)?;
     }
     files.commit()?;
+    eprintln!(
+        "manylight: merged {} parts into a {}x{} image | {}",
+        parts.len(),
+        merged.width,
+        merged.height,
+        out.display()
+    );
     Ok(())
 }
 
@@ -631,18 +638,15 @@ fn run_exact(image: &Path, reference: &Path) -> Result<()> {
         .filter(|&i| bits(a.pixels[i]) != bits(b.pixels[i]))
         .collect();
     if let Some(&i) = differ.first() {
-        return Err(Error::input(
-            image,
-            None,
-            format!(
-                "pixel data differ from {} in {} of {} pixels (first at x {} y {})",
-                reference.display(),
-                differ.len(),
-                a.pixels.len(),
-                i % a.width,
-                i / a.width
-            ),
-        ));
+        return Err(Error::Differ(format!(
+            "{}: pixel data differ from {} in {} of {} pixels (first at x {} y {})",
+            image.display(),
+            reference.display(),
+            differ.len(),
+            a.pixels.len(),
+            i % a.width,
+            i / a.width
+        )));
     }
     println!(
         "identical: {} pixels, bit for bit ({} and {})",

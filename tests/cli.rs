@@ -418,3 +418,75 @@ fn flag_errors_are_one_line_with_a_hint() {
     assert_eq!(res.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&res.stdout).contains("--method"));
 }
+
+/// Flags read the same way everywhere: `--png FILE` and `--png=FILE`, `pathtrace --png`,
+/// a one-line `merge` summary, and `render --help` grouped under headings.
+#[test]
+fn cli_forms_are_consistent() {
+    let dir = scratch("cli_forms");
+    cornell_obj(&dir);
+    let text = format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 50\n");
+    std::fs::write(dir.join("scene.toml"), text).expect("scene");
+    let render = |extra: &[&str]| {
+        manylight()
+            .args(["render", "scene.toml", "-q", "-o", "a.exr"])
+            .args(extra)
+            .current_dir(&dir)
+            .run_ok();
+    };
+    render(&["--png", "spaced.png"]);
+    render(&["--png=equals.png"]);
+    render(&["--png"]);
+    for png in ["spaced.png", "equals.png", "a.png"] {
+        let img = image::open(dir.join(png)).expect(png);
+        assert_eq!((img.width(), img.height()), (16, 16), "{png}");
+    }
+    for k in 0..2 {
+        manylight()
+            .args(["render", "scene.toml", "-q", "--tile", &format!("{k}/2")])
+            .args(["-o", &format!("p{k}.exr")])
+            .current_dir(&dir)
+            .run_ok();
+    }
+    let res = manylight()
+        .args(["merge", "p0.exr", "p1.exr", "-o", "m.exr"])
+        .current_dir(&dir)
+        .run_ok();
+    let summary = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(summary.lines().count(), 1, "{summary}");
+    assert!(
+        summary.contains("2 parts") && summary.contains("16x16"),
+        "{summary}"
+    );
+    std::process::Command::new(env!("CARGO_BIN_EXE_pathtrace"))
+        .args(["scene.toml", "--spp", "1", "--width", "8", "--height", "8"])
+        .args(["-o", "pt.exr", "--png"])
+        .current_dir(&dir)
+        .run_ok();
+    let img = image::open(dir.join("pt.png")).expect("pathtrace PNG");
+    assert_eq!((img.width(), img.height()), (8, 8));
+    let help = manylight().args(["render", "--help"]).run_ok();
+    let help = String::from_utf8_lossy(&help.stdout);
+    let headings: Vec<&str> = help
+        .lines()
+        .filter(|l| l.ends_with(':') && !l.starts_with(' '))
+        .collect();
+    for h in [
+        "Scene (overrides the scene file):",
+        "Lightcuts and Multidimensional Lightcuts:",
+        "Matrix methods (mrcs, lightslice):",
+        "Importance caching:",
+    ] {
+        assert!(headings.contains(&h), "{h} not in {headings:?}");
+    }
+    // General options stay under "Options", not under the last heading before them.
+    let options = help.find("Options:").expect("Options");
+    let scene = help.find("Scene (overrides").expect("Scene heading");
+    for flag in ["--spp", "--quiet", "--tile", "--save-vpls"] {
+        let at = help
+            .find(&format!("{flag} "))
+            .or_else(|| help.find(flag))
+            .expect(flag);
+        assert!(options < at && at < scene, "{flag} is not under Options");
+    }
+}

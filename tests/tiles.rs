@@ -203,10 +203,15 @@ fn cli_tiles_prepare_merge_and_refusals() {
         &with(&["--load-prep", "full.exr", "-o", "bad.exr"]),
         "not a preparation",
     );
-    refused(
-        &["diff", "--exact", "b1.exr", "p1.exr"],
-        "pixel data differ",
+    // Images that differ are an answer, not an error: exit 1.
+    let (code, err) = run(&["diff", "--exact", "b1.exr", "p1.exr"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("pixel data differ") && err.contains("b1.exr"),
+        "{err}"
     );
+    refused(&["diff", "--exact", "b1.exr", "missing.exr"], "missing.exr");
     let bytes = std::fs::read(d.join("prep.bin")).expect("prep");
     std::fs::write(d.join("cut.bin"), &bytes[..bytes.len() - 10]).expect("write");
     refused(

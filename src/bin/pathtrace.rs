@@ -19,6 +19,9 @@ struct Args {
     /// Output image (linear OpenEXR).
     #[arg(short, long)]
     out: PathBuf,
+    /// Also write a tone-mapped sRGB PNG (default path: OUT with extension .png).
+    #[arg(long, value_name = "FILE.png", num_args = 0..=1)]
+    png: Option<Option<PathBuf>>,
     #[arg(long)]
     width: Option<usize>,
     #[arg(long)]
@@ -62,6 +65,13 @@ fn main() -> ExitCode {
         let mut files = manylight::output::Outputs::new();
         files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
         files.declare(&a.out, manylight::output::Kind::Exr)?;
+        let png = a
+            .png
+            .as_ref()
+            .map(|p| p.clone().unwrap_or_else(|| a.out.with_extension("png")));
+        if let Some(p) = &png {
+            files.declare(p, manylight::output::Kind::Png)?;
+        }
         let kind = if cfg!(embree) {
             BackendKind::Embree
         } else {
@@ -80,6 +90,9 @@ fn main() -> ExitCode {
             ("manylight.scene".to_string(), a.scene.display().to_string()),
         ];
         manylight::film::stage_exr(&mut files, &a.out, &film, &meta)?;
+        if let Some(p) = &png {
+            manylight::film::stage_png(&mut files, p, &film, 0.0)?;
+        }
         files.commit()?;
         eprintln!(
             "pathtrace: {} spp, {:.1} s, {}",
