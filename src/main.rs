@@ -25,6 +25,35 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// Writes to standard output without a newline; see [`emit`].
+macro_rules! out {
+    ($($t:tt)*) => { emit(format_args!($($t)*), false) };
+}
+
+/// Writes a line to standard output; see [`emit`].
+macro_rules! outln {
+    ($($t:tt)*) => { emit(format_args!($($t)*), true) };
+}
+
+/// Standard output that never panics: a reader that went away (`| head`) ends the process
+/// quietly with the shell's code for SIGPIPE (141); any other failure (a full disk under
+/// `> file`) is reported and ends it with exit code 1, so results are never lost silently.
+fn emit(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write;
+    let mut s = std::io::stdout().lock();
+    let r = s
+        .write_fmt(args)
+        .and_then(|()| if newline { s.write_all(b"\n") } else { Ok(()) })
+        .and_then(|()| s.flush());
+    if let Err(e) = r {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("manylight: error: standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 /// Upper limit of the matrix methods' counts (rows, columns, slices, neighbours).
 const MAX_MATRIX_DIM: usize = 1 << 20;
 
@@ -83,7 +112,7 @@ fn main() -> ExitCode {
             };
             manylight::bench::run(&opts, |section| {
                 use std::io::Write;
-                print!("{section}");
+                out!("{section}");
                 let _ = std::io::stdout().flush();
             })
             .map(|_| ())
@@ -509,7 +538,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     }
     files.commit()?;
     if let (Some(text), None) = (&stats_text, stats_file(&a.stats)) {
-        println!("{text}");
+        outln!("{text}");
     }
     if !a.quiet {
         eprintln!(
@@ -648,7 +677,7 @@ fn run_exact(image: &Path, reference: &Path) -> Result<()> {
             i / a.width
         )));
     }
-    println!(
+    outln!(
         "identical: {} pixels, bit for bit ({} and {})",
         a.pixels.len(),
         image.display(),
@@ -875,7 +904,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
                 "manylight: note: no font found (set MANYLIGHT_FONT or install fonts-dejavu-core); the plot has no text"
             );
         }
-        println!(
+        outln!(
             "{:<10} {:<13} {:>9} {:>10} {:>13} {:>10} {:>10} {:>8} {:>6}",
             "method",
             "parameter",
@@ -888,7 +917,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
             "pareto"
         );
         for r in &out.results {
-            println!(
+            outln!(
                 "{:<10} {:<13} {:>9} {:>10.3} {:>13} {:>9.3}% {:>9.3}% {:>8.5} {:>6}",
                 r.method.name(),
                 r.parameter_name,
@@ -914,37 +943,37 @@ fn stats_file(stats: &Option<PathBuf>) -> Option<&PathBuf> {
 fn run_info(path: &Path) -> Result<()> {
     let scene = Scene::load(path, &Overrides::default())?;
     let b = scene.bounds;
-    println!("scene: {}", path.display());
-    println!("triangles: {}", scene.indices.len());
-    println!("vertices: {}", scene.positions.len());
-    println!("materials: {}", scene.materials.len());
-    println!("textures: {}", scene.textures.len());
-    println!(
+    outln!("scene: {}", path.display());
+    outln!("triangles: {}", scene.indices.len());
+    outln!("vertices: {}", scene.positions.len());
+    outln!("materials: {}", scene.materials.len());
+    outln!("textures: {}", scene.textures.len());
+    outln!(
         "area emitters: {} triangles, power {:?} W",
         scene.emitters.len(),
         scene.area_power().to_array()
     );
-    println!("point lights: {}", scene.point_lights.len());
-    println!("spot lights: {}", scene.spot_lights.len());
-    println!("directional lights: {}", scene.directional.len());
+    outln!("point lights: {}", scene.point_lights.len());
+    outln!("spot lights: {}", scene.spot_lights.len());
+    outln!("directional lights: {}", scene.directional.len());
     match &scene.environment {
-        Some(e) => println!(
+        Some(e) => outln!(
             "environment: {}x{} map, ∫L dω = {:?} W/m², {} directional VPLs",
             e.width,
             e.height,
             e.integral().to_array(),
             e.vpl_count
         ),
-        None => println!("environment: none"),
+        None => outln!("environment: none"),
     }
-    println!(
+    outln!(
         "bounds: min {:?} max {:?} (diagonal {:.4})",
         b.min.to_array(),
         b.max.to_array(),
         scene.diagonal()
     );
     let c = &scene.camera;
-    println!(
+    outln!(
         "camera: {}x{} fov_y {} at {:?} looking at {:?}",
         c.width,
         c.height,
@@ -957,15 +986,19 @@ fn run_info(path: &Path) -> Result<()> {
         let moving = (0..scene.positions.len() as u32)
             .filter(|&i| !ts.is_static(i))
             .count();
-        println!(
+        outln!(
             "motion: shutter {:?} s, {} time steps, {moving} moving vertices",
-            m.shutter, m.steps
+            m.shutter,
+            m.steps
         );
     }
     let v = scene.vpl;
-    println!(
+    outln!(
         "vpl: count {} max_bounces {} clamp {:?} seed {}",
-        v.count, v.max_bounces, v.clamp, v.seed
+        v.count,
+        v.max_bounces,
+        v.clamp,
+        v.seed
     );
     Ok(())
 }
@@ -1031,9 +1064,9 @@ fn run_diff(
         files.commit()?;
     }
     if as_json {
-        println!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
     } else {
-        print!("{}", m.to_text());
+        out!("{}", m.to_text());
     }
     Ok(())
 }

@@ -461,3 +461,41 @@ fn a_signal_during_the_render_ends_it_with_the_signal_s_code() {
     let listing: Vec<_> = std::fs::read_dir(&dir).expect("dir").flatten().collect();
     assert_eq!(listing.len(), 3, "only the scene files remain");
 }
+
+/// Standard output that cannot be written is an error, not a panic: a full device is
+/// reported (exit 1) and a reader that went away ends the run quietly.
+#[test]
+fn standard_output_failures_are_reported_not_panics() {
+    let (dir, scene) = cornell("out_stdout");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
+    let res = manylight()
+        .arg("info")
+        .arg(&scene)
+        .stdout(full)
+        .output()
+        .expect("run");
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(1), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("standard output"), "{stderr}");
+    // A reader that closes at once.
+    let mut child = render(&scene)
+        .args(["--out", "x.exr", "--stats", "-"])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    let res = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(matches!(res.status.code(), Some(0) | Some(141)), "{stderr}");
+    assert!(
+        dir.join("x.exr").is_file(),
+        "the image is written before the stats are printed"
+    );
+}
