@@ -227,3 +227,24 @@ pub fn write_raw_exr_with(path: &Path, film: &manylight::film::Film, meta: &[(St
         .to_file(path)
         .expect("write raw EXR");
 }
+
+/// Runs `f` on a fresh rayon pool of `threads` workers.
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
+        .install(f)
+}
+
+/// Runs `f` on one and on two worker threads, asserts both give the same result (compare
+/// bit patterns, not floats, where bit identity is meant) and returns it.
+pub fn same_on_one_and_two_threads<T: PartialEq + std::fmt::Debug + Send>(
+    what: &str,
+    f: impl Fn() -> T + Send + Sync,
+) -> T {
+    let one = on_threads(1, &f);
+    let two = on_threads(2, &f);
+    assert!(one == two, "{what}: 1 and 2 threads differ");
+    one
+}

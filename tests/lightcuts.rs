@@ -150,17 +150,10 @@ fn light_tree_is_deterministic() {
     // Enough lights for several chunks of the parallel partner search and merge rounds,
     // built on one and on two threads.
     let (scene, set) = cornell_lights(20_000, 4, 8);
-    let build = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool")
-            .install(|| LightTree::build_oriented(&set.oriented, scene.diagonal(), 9))
-    };
-    let a = build(1);
-    let b = build(2);
     assert!(set.oriented.len() > 10_000);
-    assert_eq!(a.nodes, b.nodes);
+    crate::common::same_on_one_and_two_threads("light tree", || {
+        LightTree::build_oriented(&set.oriented, scene.diagonal(), 9).nodes
+    });
 }
 
 fn render(

@@ -435,32 +435,24 @@ fn bad_media_are_input_errors() {
 fn fog_is_bit_identical_across_thread_counts() {
     let scene = fog_scene(12, 300);
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
-        pool.install(|| {
-            let (lights, _) = light::generate(&scene, vis.as_ref());
-            let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-            let (film, _, _) = solve(
-                &scene,
-                &g,
-                &lights,
-                vis.as_ref(),
-                SolverKind::Lightcuts,
-                &Default::default(),
-                &ProgressBar::hidden(),
-            );
-            let pts: Vec<[f32; 4]> = g
-                .points
-                .iter()
-                .map(|p| [p.position.x, p.position.y, p.position.z, p.weight])
-                .collect();
-            (lights, pts, film.pixels)
-        })
-    };
-    let (a, b) = (run(1), run(2));
-    assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2);
+    let a = crate::common::same_on_one_and_two_threads("fog", || {
+        let (lights, _) = light::generate(&scene, vis.as_ref());
+        let g = gather::trace(&scene, vis.as_ref(), 1, 1);
+        let (film, _, _) = solve(
+            &scene,
+            &g,
+            &lights,
+            vis.as_ref(),
+            SolverKind::Lightcuts,
+            &Default::default(),
+            &ProgressBar::hidden(),
+        );
+        let pts: Vec<[f32; 4]> = g
+            .points
+            .iter()
+            .map(|p| [p.position.x, p.position.y, p.position.z, p.weight])
+            .collect();
+        (lights, pts, film.pixels)
+    });
     assert!(!a.0.omni.is_empty());
 }

@@ -148,16 +148,12 @@ fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
         spacing: 4,
         ..Default::default()
     }));
-    let pool = |n: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .expect("pool")
-    };
-    let one = pool(1).install(|| run(&s, SolverKind::Lightcuts, &settings, None).0);
-    let two = pool(2).install(|| run(&s, SolverKind::Lightcuts, &settings, None).0);
+    let one_bits = crate::common::same_on_one_and_two_threads("reconstruction", || {
+        bits(&run(&s, SolverKind::Lightcuts, &settings, None).0)
+    });
+    let one = run(&s, SolverKind::Lightcuts, &settings, None).0;
+    assert_eq!(bits(&one), one_bits);
     assert!(one.mean().length() > 0.0, "black image");
-    assert_eq!(bits(&one), bits(&two), "1 vs 2 threads");
     settings.lightcuts.tile = 5;
     let small = run(&s, SolverKind::Lightcuts, &settings, None).0;
     assert_eq!(bits(&one), bits(&small), "default tile vs 5");
