@@ -123,7 +123,7 @@ pub struct RenderArgs {
     /// Camera samples per pixel (jittered, stratified when > 1).
     #[arg(long, default_value_t = 1)]
     pub spp: usize,
-    /// Save the VPLs used to this file (binary format in the README).
+    /// Save the VPLs used to this file (binary format in docs/cli.md).
     #[arg(long, value_name = "FILE")]
     pub save_vpls: Option<PathBuf>,
     /// Use the VPLs from this file instead of generating them.
@@ -185,7 +185,7 @@ pub struct LightcutsArgs {
     /// per pixel (default 4000).
     #[arg(long)]
     pub max_cut: Option<u32>,
-    /// Lightcuts and mdlc: write a false-colour PNG of the cut size per pixel (legend in the README).
+    /// Lightcuts and mdlc: write a false-colour PNG of the cut size per pixel (legend in docs/methods.md).
     #[arg(long, value_name = "FILE.png")]
     pub cut_image: Option<PathBuf>,
     /// Lightcuts: write the per-pixel upper bound of the approximation error (sum of the

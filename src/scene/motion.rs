@@ -5,7 +5,7 @@
 //! scene keeps its vertices at `K` time steps `s_k = k/(K−1)`; all backends interpolate
 //! linearly between them ([`crate::visibility::motion`]), so a rotation is traced as `K−1`
 //! chords of its arc. `Scene::positions` stays the shutter-open geometry, which VPL
-//! generation uses (VPLs are deposited at shutter open: see the README, "Motion blur").
+//! generation uses (VPLs are deposited at shutter open: see docs/methods.md, "Motion blur").
 
 use super::file::{Checker, MotionDesc};
 use crate::error::Result;

@@ -95,7 +95,7 @@ pub struct ReconstructSettings {
     /// `α`, camera distance `t`), so blocks on obliquely seen surfaces, whose corners lie
     /// far apart in the scene and can miss occluders between them (a light panel under a
     /// ceiling seen at a grazing angle), are split. Ours, measured on the Cornell box at
-    /// 64², 10k VPLs, 16 spp (README): 3 splits the grazing walls there (1.64× fewer
+    /// 64², 10k VPLs, 16 spp (docs/benchmarks): 3 splits the grazing walls there (1.64× fewer
     /// shadow rays than full cuts, 0.34% mean error against them, worst pixel 3%); 4 gives
     /// 1.90× fewer at 0.40% (worst 3%); 8 reaches past them (2.6× fewer, 0.78%, but wall
     /// blocks 2 m long miss the tall box's shadow: worst pixel 82%). The default stays 3
