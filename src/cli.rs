@@ -101,9 +101,9 @@ pub enum BackendArg {
 pub struct RenderArgs {
     /// Scene file (TOML).
     pub scene: PathBuf,
-    /// Many-light method.
-    #[arg(long, value_enum, default_value_t = SolverKind::Brute)]
-    pub method: SolverKind,
+    /// Many-light method [default: the scene's `[render] method`, else brute].
+    #[arg(long, value_enum)]
+    pub method: Option<SolverKind>,
     /// Visibility backend [default: embree when built with it, else bvh].
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
@@ -120,9 +120,10 @@ pub struct RenderArgs {
     /// Write statistics (times, VPL counts, shadow rays) as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
-    /// Camera samples per pixel (jittered, stratified when > 1).
-    #[arg(long, default_value_t = 1)]
-    pub spp: usize,
+    /// Camera samples per pixel, jittered and stratified when > 1 [default: the scene's
+    /// `[render] spp`, else 1].
+    #[arg(long)]
+    pub spp: Option<usize>,
     /// Save the VPLs used to this file (binary format in docs/cli.md).
     #[arg(long, value_name = "FILE")]
     pub save_vpls: Option<PathBuf>,
@@ -246,9 +247,9 @@ pub struct SweepArgs {
     /// Visibility backend [default: embree when built with it, else bvh].
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    /// Camera samples per pixel.
-    #[arg(long, default_value_t = 1)]
-    pub spp: usize,
+    /// Camera samples per pixel [default: the scene's `[render] spp`, else 1].
+    #[arg(long)]
+    pub spp: Option<usize>,
     /// Use the VPLs from this file instead of generating them.
     #[arg(long, value_name = "FILE")]
     pub load_vpls: Option<PathBuf>,
@@ -343,6 +344,7 @@ impl SceneOverrideArgs {
     /// The scene-file overrides these flags make.
     pub fn overrides(&self) -> crate::scene::Overrides {
         crate::scene::Overrides {
+            spp: None,
             width: self.width,
             height: self.height,
             vpls: self.vpls,

@@ -191,21 +191,39 @@ fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
 /// Checks the render flag `render` and `sweep` share that the scene file has no key for;
 /// the overrides of scene-file values (`--width`, `--vpls`, `--bounces`, `--clamp`, …) are
 /// held to the file's own limits by [`Scene::load`].
-fn check_spp(spp: usize) -> Result<()> {
-    if spp == 0 {
-        return Err(Error::Usage("--spp must be at least 1".into()));
+/// `--method`, else the scene's `[render] method` (an unknown name is an error at its
+/// line), else brute force.
+fn method_of(flag: Option<SolverKind>, scene: &Scene) -> Result<SolverKind> {
+    use clap::ValueEnum;
+    match (flag, &scene.method) {
+        (Some(m), _) => Ok(m),
+        (None, Some((name, line))) => SolverKind::from_str(name, false).map_err(|_| {
+            let known: Vec<&str> = SolverKind::value_variants()
+                .iter()
+                .map(|k| k.name())
+                .collect();
+            Error::input(
+                &scene.path,
+                Some(*line),
+                format!(
+                    "render.method: unknown method `{name}` (known: {})",
+                    known.join(", ")
+                ),
+            )
+        }),
+        (None, None) => Ok(SolverKind::Brute),
     }
-    Ok(())
 }
 
 fn run_render(a: &RenderArgs) -> Result<()> {
-    check_spp(a.spp)?;
     if !a.exposure.is_finite() {
         return Err(Error::Usage("--exposure must be finite".into()));
     }
     let backend = backend_kind(a.backend, a.quiet)?;
-    let ov = a.scene_overrides.overrides();
+    let mut ov = a.scene_overrides.overrides();
+    ov.spp = a.spp;
     let scene = Scene::load(&a.scene, &ov)?;
+    let (spp, method) = (scene.spp, method_of(a.method, &scene)?);
     let lc = &a.lightcuts;
     if !(lc.error.is_finite() && lc.error > 0.0) {
         return Err(Error::Usage(format!(
@@ -216,7 +234,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     if lc.max_cut == Some(0) {
         return Err(Error::Usage("--max-cut must be at least 1".into()));
     }
-    if a.method != SolverKind::Lightcuts && lc.reconstruct {
+    if method != SolverKind::Lightcuts && lc.reconstruct {
         return Err(Error::Usage(
             "--reconstruct needs --method lightcuts".into(),
         ));
@@ -248,7 +266,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     if lc.cut_tile == 0 {
         return Err(Error::Usage("--cut-tile must be at least 1".into()));
     }
-    if !matches!(a.method, SolverKind::Lightcuts | SolverKind::Mdlc)
+    if !matches!(method, SolverKind::Lightcuts | SolverKind::Mdlc)
         && (lc.cut_image.is_some() || lc.bound_image.is_some())
     {
         return Err(Error::Usage(
@@ -294,7 +312,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
             )));
         }
     }
-    if ic.sample_by_power && a.method != SolverKind::ImportanceCaching {
+    if ic.sample_by_power && method != SolverKind::ImportanceCaching {
         return Err(Error::Usage(
             "--sample-by-power needs --method importance-caching".into(),
         ));
@@ -349,10 +367,10 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let region = tile
         .map(|(k, n)| manylight::tile::partition(scene.camera.width, scene.camera.height, k, n));
     let cfg = RenderConfig {
-        method: a.method,
+        method,
         settings,
         backend,
-        spp: a.spp,
+        spp,
         load_vpls: a.load_vpls.clone(),
         load_prep: a.load_prep.clone(),
         region,
@@ -379,18 +397,18 @@ fn run_render(a: &RenderArgs) -> Result<()> {
         }
     }
     let pb = progress_bar((scene.camera.width * scene.camera.height) as u64, a.quiet);
-    pb.set_message(format!("{} on {}", a.method, backend));
+    pb.set_message(format!("{} on {}", method, backend));
     let out = render::render(&scene, &cfg, &pb)?;
     pb.finish_and_clear();
 
     let l = &out.lights;
     let rays = out.solver.shadow_rays;
     let meta = vec![
-        ("manylight.method".to_string(), a.method.to_string()),
+        ("manylight.method".to_string(), method.to_string()),
         ("manylight.backend".to_string(), out.backend.to_string()),
         ("manylight.scene".to_string(), a.scene.display().to_string()),
         ("manylight.seed".to_string(), scene.vpl.seed.to_string()),
-        ("manylight.spp".to_string(), a.spp.to_string()),
+        ("manylight.spp".to_string(), spp.to_string()),
         ("manylight.vpls".to_string(), l.len().to_string()),
         ("manylight.vpls.omni".to_string(), l.omni.len().to_string()),
         (
@@ -419,9 +437,9 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let mut meta = meta;
     use manylight::tile::keys;
     let config = manylight::tile::Fnv::default()
-        .str(a.method.name())
+        .str(method.name())
         .str(&format!("{:?}", cfg.settings))
-        .str(&a.spp.to_string())
+        .str(&spp.to_string())
         .str(out.backend)
         .hex();
     meta.push((
@@ -450,7 +468,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
         match *name {
             "cut_size" => {
                 if let Some(p) = &lc.cut_image {
-                    let scale = match a.method {
+                    let scale = match method {
                         SolverKind::Mdlc => cfg.settings.mdlc.max_cut,
                         _ => cfg.settings.lightcuts.max_cut,
                     };
@@ -477,12 +495,12 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let mut stats_text = None;
     if a.stats.is_some() {
         let mut stats = json!({
-            "method": a.method.name(),
+            "method": method.name(),
             "backend": out.backend,
             "scene": a.scene.display().to_string(),
             "width": out.film.width,
             "height": out.film.height,
-            "spp": a.spp,
+            "spp": spp,
             "tile": a.tile,
             "loaded_prep": a.load_prep.is_some(),
             "seed": scene.vpl.seed,
@@ -543,10 +561,10 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     if !a.quiet {
         eprintln!(
             "manylight: {} {}x{} spp {} | {} VPLs ({} omni, {} oriented, {} directional) | {:.2} s ({:.2} render) | {} shadow rays, {:.2} Mrays/s | {}",
-            a.method,
+            method,
             out.film.width,
             out.film.height,
-            a.spp,
+            spp,
             l.len(),
             l.omni.len(),
             l.oriented.len(),
@@ -715,7 +733,6 @@ fn parse_values(text: &str) -> Result<(SolverKind, Vec<f64>)> {
 }
 
 fn run_sweep(a: &SweepArgs) -> Result<()> {
-    check_spp(a.spp)?;
     if a.methods.is_empty() {
         return Err(Error::Usage("--methods is empty".into()));
     }
@@ -739,8 +756,10 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     }
     let runs = manylight::sweep::plan(&a.methods, &values).map_err(Error::Usage)?;
     let backend = backend_kind(a.backend, a.quiet)?;
-    let ov = a.scene_overrides.overrides();
+    let mut ov = a.scene_overrides.overrides();
+    ov.spp = a.spp;
     let scene = Scene::load(&a.scene, &ov)?;
+    let spp = scene.spp;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let mut files = Outputs::new();
     files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
@@ -778,7 +797,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
                     method,
                     settings,
                     backend: BackendKind::Bvh,
-                    spp: a.spp,
+                    spp,
                     load_vpls: a.load_vpls.clone(),
                     load_prep: None,
                     region: None,
@@ -819,7 +838,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     };
     let vis = render::build_backend(&scene, backend)?;
     let (lights, _) = render::lights_for(&scene, vis.as_ref(), a.load_vpls.as_deref())?;
-    let gather = manylight::gather::trace(&scene, vis.as_ref(), a.spp, scene.vpl.seed);
+    let gather = manylight::gather::trace(&scene, vis.as_ref(), spp, scene.vpl.seed);
     let inputs = manylight::sweep::Inputs {
         scene: &scene,
         gather: &gather,
@@ -890,7 +909,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
             .and_then(|p| p.file_name())
             .unwrap_or(a.scene.as_os_str())
             .to_string_lossy(),
-        a.spp,
+        spp,
         lights.len(),
         vis.name(),
         rayon::current_num_threads()

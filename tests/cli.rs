@@ -490,3 +490,64 @@ fn cli_forms_are_consistent() {
         assert!(options < at && at < scene, "{flag} is not under Options");
     }
 }
+
+/// A scene file may set `[render] spp` and `method`; the flags override them, and bad
+/// values are errors at their line (or naming the flag).
+#[test]
+fn scene_file_sets_spp_and_method() {
+    let dir = scratch("render_table");
+    cornell_obj(&dir);
+    let base = format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 50\n");
+    let stats = |text: &str, extra: &[&str]| -> serde_json::Value {
+        std::fs::write(dir.join("scene.toml"), text).expect("scene");
+        let res = manylight()
+            .args(["render", "scene.toml", "-q", "-o", "a.exr", "--stats", "-"])
+            .args(extra)
+            .current_dir(&dir)
+            .run_ok();
+        serde_json::from_slice(&res.stdout).expect("stats")
+    };
+    let set = format!("{base}[render]\nspp = 2\nmethod = \"lightcuts\"\n");
+    let s = stats(&set, &[]);
+    assert_eq!(
+        (s["spp"].as_u64(), s["method"].as_str()),
+        (Some(2), Some("lightcuts"))
+    );
+    let s = stats(&set, &["--spp", "1", "--method", "brute"]);
+    assert_eq!(
+        (s["spp"].as_u64(), s["method"].as_str()),
+        (Some(1), Some("brute"))
+    );
+    let s = stats(&base, &[]);
+    assert_eq!(
+        (s["spp"].as_u64(), s["method"].as_str()),
+        (Some(1), Some("brute"))
+    );
+    for (text, extra, needle) in [
+        (
+            format!("{base}[render]\nmethod = \"nope\"\n"),
+            vec![],
+            "scene.toml:13",
+        ),
+        (
+            format!("{base}[render]\nspp = 0\n"),
+            vec![],
+            "scene.toml:13",
+        ),
+        (format!("{base}[render]\nspeed = 3\n"), vec![], "speed"),
+        (base.clone(), vec!["--spp", "0"], "--spp"),
+        (base.clone(), vec!["--spp", "100000000"], "--spp"),
+    ] {
+        std::fs::write(dir.join("scene.toml"), &text).expect("scene");
+        let res = manylight()
+            .args(["render", "scene.toml", "-q", "-o", "b.exr"])
+            .args(&extra)
+            .current_dir(&dir)
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert_eq!(res.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{needle} not in {err}");
+    }
+}

@@ -57,6 +57,31 @@ pub struct SceneFile {
     /// At most one homogeneous medium ([`super::medium`]).
     #[serde(default)]
     pub medium: Vec<Spanned<MediumDesc>>,
+    /// `[render]`: defaults of the render itself, each overridden by its flag.
+    #[serde(default)]
+    pub render: RenderDesc,
+}
+
+/// `[render]`: `spp` (camera samples per pixel, `--spp`) and `method` (`--method`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderDesc {
+    #[serde(default = "default_spp")]
+    pub spp: Spanned<i64>,
+    pub method: Option<Spanned<String>>,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        RenderDesc {
+            spp: default_spp(),
+            method: None,
+        }
+    }
+}
+
+fn default_spp() -> Spanned<i64> {
+    Spanned::new(0..0, 1)
 }
 
 /// `[[medium]]`: a homogeneous medium ([`super::medium::Medium`]).

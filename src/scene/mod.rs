@@ -158,6 +158,7 @@ pub enum VplDistribution {
 /// What the command line may override in a scene.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overrides {
+    pub spp: Option<usize>,
     pub width: Option<usize>,
     pub height: Option<usize>,
     pub vpls: Option<usize>,
@@ -206,7 +207,15 @@ pub struct Scene {
     /// What the scene holds in memory (textures, environment map, geometry and its
     /// acceleration structure), the start of every command's [`crate::memory::Estimate`].
     pub memory: crate::memory::Estimate,
+    /// Camera samples per pixel: `--spp`, else `[render] spp`, else 1.
+    pub spp: usize,
+    /// `[render] method` with its line, when the file names one (the command resolves
+    /// the name: the scene knows nothing of methods).
+    pub method: Option<(String, usize)>,
 }
+
+/// The largest `spp`, from the command line or the scene file.
+pub const MAX_SPP: i64 = 1 << 16;
 
 /// The surface at a ray hit.
 #[derive(Clone, Copy, Debug)]
@@ -433,6 +442,17 @@ impl Scene {
         // Camera.
         let c = &desc.camera;
         let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let spp = setting(
+            &check,
+            (ov.spp, "--spp"),
+            (&desc.render.spp, "render.spp"),
+            1..=MAX_SPP,
+        )? as usize;
+        let method = desc
+            .render
+            .method
+            .as_ref()
+            .map(|m| (m.get_ref().clone(), line_of(text, m.span().start)));
         let width = setting(
             &check,
             (ov.width, "--width"),
@@ -900,6 +920,8 @@ impl Scene {
             }
         }
         scene.motion = scene_motion;
+        scene.spp = spp;
+        scene.method = method;
         for sl in &spot_lights {
             scene.bounds.grow(sl.position);
         }
@@ -1024,6 +1046,8 @@ impl Scene {
             motion: None,
             inputs: std::iter::once(path.clone()).chain(data.files).collect(),
             mesh_files: data.mesh_files,
+            spp: 1,
+            method: None,
         }
     }
 
