@@ -31,7 +31,7 @@ pub enum Error {
     Usage(String),
     /// Image reading or writing.
     #[error(transparent)]
-    Film(#[from] crate::film::FilmError),
+    Film(#[from] FilmError),
     /// Visibility backend construction.
     #[error(transparent)]
     Backend(#[from] crate::visibility::BackendError),
@@ -74,4 +74,63 @@ pub fn line_of(text: &str, pos: usize) -> usize {
         .filter(|&&b| b == b'\n')
         .count()
         + 1
+}
+
+/// What a writer of an output file can fail with ([`crate::output::Outputs::stage`]);
+/// reported against the final path.
+pub type WriteError = Box<dyn std::error::Error + Send + Sync>;
+
+/// What went wrong reading or writing an image file. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum FilmError {
+    #[error("{}: cannot {action}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        /// What was being done, e.g. "create temporary file", "rename onto".
+        action: &'static str,
+        source: std::io::Error,
+    },
+    #[error("{}: invalid or unreadable OpenEXR file: {source}", path.display())]
+    Exr {
+        path: PathBuf,
+        source: exr::error::Error,
+    },
+    #[error("{}: OpenEXR file has no {missing} channel in its first layer (channels: {found})", path.display())]
+    MissingChannel {
+        path: PathBuf,
+        missing: String,
+        found: String,
+    },
+    #[error("{}: cannot encode PNG: {source}", path.display())]
+    Png {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("{}: metadata attribute `{name}`: {reason}", path.display())]
+    Metadata {
+        path: PathBuf,
+        name: String,
+        reason: String,
+    },
+    #[error("{}: {reason}", path.display())]
+    Invalid { path: PathBuf, reason: String },
+    #[error("{}: cannot write: {source}", path.display())]
+    Write { path: PathBuf, source: WriteError },
+}
+
+impl FilmError {
+    pub fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
+        FilmError::Io {
+            path: path.to_path_buf(),
+            action,
+            source,
+        }
+    }
+
+    pub fn invalid(path: &Path, reason: impl Into<String>) -> Self {
+        FilmError::Invalid {
+            path: path.to_path_buf(),
+            reason: reason.into(),
+        }
+    }
 }

@@ -15,7 +15,7 @@ pub mod ssim;
 use crate::output::{Kind, Outputs, WriteError};
 use std::collections::HashSet;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use exr::meta::attribute::{AttributeValue, Chromaticities, Text};
 use exr::meta::header::standard_names;
@@ -106,63 +106,7 @@ impl Film {
     }
 }
 
-/// What went wrong reading or writing an image file. Every variant names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum FilmError {
-    #[error("{}: cannot {action}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        /// What was being done, e.g. "create temporary file", "rename onto".
-        action: &'static str,
-        source: std::io::Error,
-    },
-    #[error("{}: invalid or unreadable OpenEXR file: {source}", path.display())]
-    Exr {
-        path: PathBuf,
-        source: exr::error::Error,
-    },
-    #[error("{}: OpenEXR file has no {missing} channel in its first layer (channels: {found})", path.display())]
-    MissingChannel {
-        path: PathBuf,
-        missing: String,
-        found: String,
-    },
-    #[error("{}: cannot encode PNG: {source}", path.display())]
-    Png {
-        path: PathBuf,
-        source: image::ImageError,
-    },
-    #[error("{}: metadata attribute `{name}`: {reason}", path.display())]
-    Metadata {
-        path: PathBuf,
-        name: String,
-        reason: String,
-    },
-    #[error("{}: {reason}", path.display())]
-    Invalid { path: PathBuf, reason: String },
-    #[error("{}: cannot write: {source}", path.display())]
-    Write {
-        path: PathBuf,
-        source: crate::output::WriteError,
-    },
-}
-
-impl FilmError {
-    pub fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
-        FilmError::Io {
-            path: path.to_path_buf(),
-            action,
-            source,
-        }
-    }
-
-    pub fn invalid(path: &Path, reason: impl Into<String>) -> Self {
-        FilmError::Invalid {
-            path: path.to_path_buf(),
-            reason: reason.into(),
-        }
-    }
-}
+pub use crate::error::FilmError;
 
 /// Checks a film's shape and values before it is written to `path`.
 fn check_film(path: &Path, film: &Film) -> Result<(), FilmError> {

@@ -595,7 +595,10 @@ fn run_prepare(a: &manylight::cli::PrepareArgs) -> Result<()> {
         memory::bytes::<OrientedVpl>(n).saturating_mul(2),
     );
     if a.light_tree {
-        e.add("light trees", memory::light_tree_bytes(n).saturating_mul(3));
+        e.add(
+            "light trees",
+            manylight::light::tree::light_tree_bytes(n).saturating_mul(3),
+        );
     }
     memory::check_for(&e, "this preparation", &scene.path)?;
     let t = std::time::Instant::now();

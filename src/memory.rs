@@ -10,10 +10,6 @@
 //! The budget is the smaller of `MemAvailable` and the room left in the process's cgroup.
 
 use crate::error::{Error, Result};
-use crate::gather::GatherPoint;
-use crate::light::tree::LightNode;
-use crate::light::OrientedVpl;
-use crate::solver::{SolverKind, SolverSettings};
 use std::mem::size_of;
 
 /// Bytes a run needs, by named part ("texture wood.png", "VPLs", …).
@@ -64,36 +60,9 @@ pub fn bytes<T>(n: u64) -> u64 {
     n.saturating_mul(size_of::<T>() as u64)
 }
 
-/// Estimates a render of `pixels × spp` gather points and `vpls` lights with `method`.
-/// The largest VPL kind is assumed for every light; per-solver structures come from
-/// [`SolverKind::memory_estimate`].
-pub fn estimate(
-    pixels: u64,
-    spp: u64,
-    vpls: u64,
-    method: SolverKind,
-    settings: &SolverSettings,
-) -> Estimate {
-    let points = pixels.saturating_mul(spp);
-    let mut e = Estimate::default();
-    e.add("VPLs", bytes::<OrientedVpl>(vpls));
-    e.add("gather points", bytes::<GatherPoint>(points));
-    // Film, per-pixel statistics images and the written copy.
-    e.add("images", images_bytes(pixels));
-    for (name, b) in method.memory_estimate(vpls, points, settings) {
-        e.add(name, b);
-    }
-    e
-}
-
 /// A film, its per-pixel statistics images and the copy written out, over `pixels`.
 pub fn images_bytes(pixels: u64) -> u64 {
     pixels.saturating_mul(3 * 12 + 8)
-}
-
-/// Light-tree bytes over `lights` leaves (a binary tree of `2n − 1` nodes).
-pub fn light_tree_bytes(lights: u64) -> u64 {
-    bytes::<LightNode>(lights.saturating_mul(2))
 }
 
 /// `MemAvailable` from `/proc/meminfo`, when the system tells.
@@ -230,20 +199,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_billion_vpls_are_tens_of_gib() {
-        let e = estimate(
-            64,
-            1,
-            1_000_000_000,
-            SolverKind::Lightcuts,
-            &SolverSettings::default(),
-        );
-        // 36 B per VPL plus two 64-B tree nodes per VPL.
-        assert!(e.total() > 150 << 30, "{e:?}");
-        assert!(e.total() < 200 << 30, "{e:?}");
-    }
-
-    #[test]
     fn refusal_names_the_largest_part_first() {
         let mut e = Estimate::default();
         e.add("VPLs", 1 << 30);
@@ -288,17 +243,5 @@ mod tests {
             Some(7500)
         );
         let _ = std::fs::remove_dir_all(&root);
-    }
-
-    #[test]
-    fn saturates_instead_of_overflowing() {
-        let e = estimate(
-            u64::MAX,
-            u64::MAX,
-            u64::MAX,
-            SolverKind::Lightcuts,
-            &SolverSettings::default(),
-        );
-        assert_eq!(e.total(), u64::MAX);
     }
 }

@@ -24,7 +24,8 @@
 //! it takes effect once every output is in place: a run leaves either all its outputs or
 //! none of them.
 
-use crate::film::FilmError;
+use crate::error::FilmError;
+pub use crate::error::WriteError;
 use std::ffi::OsString;
 use std::fs;
 use std::io;
@@ -497,9 +498,6 @@ impl Drop for Outputs {
         }
     }
 }
-
-/// What a writer of [`Outputs::stage`] can fail with; reported against the final path.
-pub type WriteError = Box<dyn std::error::Error + Send + Sync>;
 
 fn clash_with_input(output: &Path, input: &Path) -> FilmError {
     refuse(

@@ -6,6 +6,7 @@ use crate::film::Film;
 use crate::gather::{self, GatherBuffer};
 use crate::light::spot::SpotMode;
 use crate::light::{self, GenerateStats, LightSet};
+use crate::memory;
 use crate::scene::Scene;
 use crate::solver::{self, Frame, SolverKind, SolverSettings, SolverStats};
 use crate::visibility::{self, BackendKind, Visibility};
@@ -196,8 +197,33 @@ pub fn vpl_target(scene: &Scene) -> u64 {
     scene.vpl.count as u64 + scene.environment.as_ref().map_or(0, |e| e.vpl_count as u64)
 }
 
+/// Estimates a render of `pixels × spp` gather points and `vpls` lights with `method`.
+/// The largest VPL kind is assumed for every light; per-solver structures come from
+/// [`crate::solver::SolverKind::memory_estimate`].
+fn render_estimate(
+    pixels: u64,
+    spp: u64,
+    vpls: u64,
+    method: SolverKind,
+    settings: &SolverSettings,
+) -> memory::Estimate {
+    let points = pixels.saturating_mul(spp);
+    let mut e = memory::Estimate::default();
+    e.add("VPLs", memory::bytes::<crate::light::OrientedVpl>(vpls));
+    e.add(
+        "gather points",
+        memory::bytes::<crate::gather::GatherPoint>(points),
+    );
+    // Film, per-pixel statistics images and the written copy.
+    e.add("images", memory::images_bytes(pixels));
+    for (name, b) in method.memory_estimate(vpls, points, settings) {
+        e.add(name, b);
+    }
+    e
+}
+
 /// The memory a render of `scene` with `cfg` needs: the scene's own
-/// ([`Scene::memory`]) and the render's ([`crate::memory::estimate`]).
+/// ([`Scene::memory`]) and the render's ([`render_estimate`]).
 pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Estimate {
     let vpls = match (&cfg.load_vpls, &cfg.load_prep) {
         // The loader checks the header against the file length, so the file bounds it
@@ -210,7 +236,7 @@ pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Esti
     let pixels = scene.camera.width as u64 * scene.camera.height as u64;
     // A medium adds up to `samples` volume gather points per camera sample.
     let per_sample = 1 + scene.medium.map_or(0, |m| u64::from(m.samples));
-    let mut e = scene.memory.clone().with(crate::memory::estimate(
+    let mut e = scene.memory.clone().with(render_estimate(
         pixels,
         cfg.spp as u64 * per_sample,
         vpls,
@@ -301,4 +327,35 @@ pub fn solve_region(
         None => film,
     };
     (film, stats, t.elapsed().as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_billion_vpls_are_tens_of_gib() {
+        let e = render_estimate(
+            64,
+            1,
+            1_000_000_000,
+            crate::solver::SolverKind::Lightcuts,
+            &crate::solver::SolverSettings::default(),
+        );
+        // 36 B per VPL plus two 64-B tree nodes per VPL.
+        assert!(e.total() > 150 << 30, "{e:?}");
+        assert!(e.total() < 200 << 30, "{e:?}");
+    }
+
+    #[test]
+    fn saturates_instead_of_overflowing() {
+        let e = render_estimate(
+            u64::MAX,
+            u64::MAX,
+            u64::MAX,
+            crate::solver::SolverKind::Lightcuts,
+            &crate::solver::SolverSettings::default(),
+        );
+        assert_eq!(e.total(), u64::MAX);
+    }
 }

@@ -308,7 +308,7 @@ pub fn measure(
         method: run.method,
         parameter_name: k.map_or("default", |k| k.name),
         value: run.value,
-        time_s: crate::bench::median(times),
+        time_s: crate::math::median(times),
         shadow_rays: stats.shadow_rays,
         light_evals: stats.light_evals,
         vpls: lights.len(),

@@ -32,11 +32,7 @@ use crate::scene::{Overrides, Scene};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Median of a non-empty sample (NaN-safe ordering).
-pub fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+pub use crate::math::median;
 
 /// `../shared/scenes/NAME` next to the checkout.
 fn shared_scene(name: &str, file: &str) -> Option<PathBuf> {

@@ -1,4 +1,5 @@
 use super::*;
+use std::path::PathBuf;
 
 /// A fresh, empty directory for one test, removed again by `cleanup`.
 fn scratch(name: &str) -> PathBuf {

@@ -53,6 +53,12 @@ impl Frame {
     }
 }
 
+/// Median of a sample (the upper one of an even count, NaN-safe ordering); NaN when empty.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -101,7 +101,9 @@ impl SolverKind {
         let matrix = |rows: usize| lights.saturating_mul(rows as u64).saturating_mul(4);
         match self {
             SolverKind::Brute => Vec::new(),
-            SolverKind::Lightcuts => vec![("light tree", crate::memory::light_tree_bytes(lights))],
+            SolverKind::Lightcuts => {
+                vec![("light tree", crate::light::tree::light_tree_bytes(lights))]
+            }
             SolverKind::Mrcs => vec![("reduced matrix", matrix(settings.mrcs.rows))],
             SolverKind::Lightslice => vec![("slice rows", matrix(settings.lightslice.slices))],
             // At most three sparse distributions of 8 bytes per light per record.
@@ -119,7 +121,7 @@ impl SolverKind {
                 )]
             }
             SolverKind::Mdlc => vec![
-                ("light tree", crate::memory::light_tree_bytes(lights)),
+                ("light tree", crate::light::tree::light_tree_bytes(lights)),
                 (
                     "gather trees and cuts",
                     mdlc::scratch_bytes(points, &settings.mdlc),
