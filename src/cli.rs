@@ -139,6 +139,11 @@ pub struct RenderArgs {
     /// render gives, bit for bit.
     #[arg(long, value_name = "K/N")]
     pub tile: Option<String>,
+    /// Relative error of the spot lights' direct light, summed by a lightcut over the
+    /// spots for every method; 0 = every spot at every point [default: 0 for brute,
+    /// else 0.02].
+    #[arg(long, value_name = "E")]
+    pub spot_error: Option<f32>,
     /// Print no progress or summary.
     #[arg(long, short)]
     pub quiet: bool,

@@ -7,6 +7,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use manylight::cli::{BackendArg, Cli, Command, RenderArgs, SweepArgs};
 use manylight::error::{Error, Result};
 use manylight::film::{self, metrics};
+use manylight::light::spot::SpotMode;
 use manylight::light::OrientedVpl;
 use manylight::memory;
 use manylight::output::{self, Kind, Outputs};
@@ -317,7 +318,21 @@ fn run_render(a: &RenderArgs) -> Result<()> {
             "--sample-by-power needs --method importance-caching".into(),
         ));
     }
+    let spot = match a.spot_error {
+        None => None,
+        Some(0.0) => Some(SpotMode::Exact),
+        Some(e) if e.is_finite() && e > 0.0 => Some(SpotMode::Cut {
+            error: e,
+            max_cut: LightcutsSettings::default().max_cut,
+        }),
+        Some(e) => {
+            return Err(Error::Usage(format!(
+                "--spot-error must be finite and >= 0, got {e}"
+            )))
+        }
+    };
     let settings = SolverSettings {
+        spot,
         importance_caching: IcSettings {
             records: ic.records,
             samples: ic.samples,

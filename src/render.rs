@@ -4,7 +4,6 @@
 use crate::error::Result;
 use crate::film::Film;
 use crate::gather::{self, GatherBuffer};
-use crate::light::spot::SpotMode;
 use crate::light::{self, GenerateStats, LightSet};
 use crate::memory;
 use crate::scene::Scene;
@@ -300,16 +299,11 @@ pub fn solve_region(
     };
     let mut film = Film::new(gather.width, gather.height);
     let mut stats = solver.render(&frame, &mut film);
-    // Spot lights' direct light is exact and the same for every method.
+    // Spot lights' direct light: its own stage and setting, not the method's knob.
     let rows = region.map_or(0..gather.height, |r| r.y0..r.y1);
-    let mode = if method == SolverKind::Brute {
-        SpotMode::Exact
-    } else {
-        SpotMode::Cut {
-            error: settings.lightcuts.error,
-            max_cut: settings.lightcuts.max_cut,
-        }
-    };
+    let mode = settings
+        .spot
+        .unwrap_or_else(|| solver::default_spot_mode(method));
     let w = gather.width;
     let points = gather.pixel_start[rows.end * w] - gather.pixel_start[rows.start * w];
     let (spot_rays, spot_cut) =

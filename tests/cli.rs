@@ -551,3 +551,53 @@ fn scene_file_sets_spp_and_method() {
         assert!(err.contains(needle), "{needle} not in {err}");
     }
 }
+
+/// The spot lights' direct light is a stage of its own: a method's knob (`--error` of
+/// another method) leaves it alone, and `--spot-error` sets it (0 = every spot).
+#[test]
+fn spot_lights_have_their_own_setting() {
+    let dir = scratch("spot_setting");
+    cornell_obj(&dir);
+    let mut text =
+        format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 200\n");
+    for i in 0..40 {
+        let (x, z) = ((i % 8) as f32 * 0.2 - 0.7, (i / 8) as f32 * 0.3 - 0.6);
+        text.push_str(&format!(
+            "[[light]]\ntype = \"spot\"\nposition = [{x}, 1.9, {z}]\ndirection = [0.0, -1.0, 0.1]\nintensity = [0.05, 0.05, 0.05]\ncone_angle = 40.0\n"
+        ));
+    }
+    std::fs::write(dir.join("scene.toml"), text).expect("scene");
+    let render = |out: &str, extra: &[&str]| -> serde_json::Value {
+        let res = manylight()
+            .args(["render", "scene.toml", "-q", "-o", out, "--stats", "-"])
+            .args(extra)
+            .current_dir(&dir)
+            .run_ok();
+        serde_json::from_slice(&res.stdout).expect("stats")
+    };
+    render("mrcs.exr", &["--method", "mrcs"]);
+    render("mrcs_e.exr", &["--method", "mrcs", "--error", "0.3"]);
+    manylight()
+        .args(["diff", "--exact", "mrcs.exr", "mrcs_e.exr"])
+        .current_dir(&dir)
+        .run_ok();
+    let cut = render("lc.exr", &["--method", "lightcuts", "--spot-error", "0.3"]);
+    let exact = render("lc0.exr", &["--method", "lightcuts", "--spot-error", "0"]);
+    let avg = |s: &serde_json::Value| s["spot_avg_cut"].as_f64().expect("spot_avg_cut");
+    assert_eq!(avg(&exact), 40.0, "every spot at every point");
+    assert!(avg(&cut) < 40.0, "a cut: {}", avg(&cut));
+    let res = manylight()
+        .args([
+            "render",
+            "scene.toml",
+            "-q",
+            "-o",
+            "bad.exr",
+            "--spot-error=-1",
+        ])
+        .current_dir(&dir)
+        .output()
+        .expect("run");
+    assert_eq!(res.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&res.stderr).contains("--spot-error"));
+}

@@ -178,6 +178,22 @@ pub struct SolverSettings {
     pub lightslice: lightslice::LightSliceSettings,
     pub importance_caching: importance_cache::IcSettings,
     pub mdlc: mdlc::MdlcSettings,
+    /// How the spot lights' direct light is summed, a stage of its own whatever the
+    /// method; `None` = [`default_spot_mode`].
+    pub spot: Option<crate::light::spot::SpotMode>,
+}
+
+/// The spot stage when `--spot-error` is not given: exact for brute force (the
+/// reference), else a lightcut at the Lightcuts paper's 2% threshold and 1000-node cap.
+pub fn default_spot_mode(method: SolverKind) -> crate::light::spot::SpotMode {
+    use crate::light::spot::SpotMode;
+    match method {
+        SolverKind::Brute => SpotMode::Exact,
+        _ => SpotMode::Cut {
+            error: 0.02,
+            max_cut: 1000,
+        },
+    }
 }
 
 impl Frame<'_> {
