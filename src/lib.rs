@@ -54,7 +54,7 @@
 //! - M. Raab, D. Seibert, A. Keller, "Unbiased Global Illumination with Participating
 //!   Media", Monte Carlo and Quasi-Monte Carlo Methods 2006 — VPLs at scattering events
 //!   in media ([`scene::medium`], [`mod@light::generate`]).
-//! - T. Duff et al., "Building an Orthonormal Basis, Revisited", JCGT 2017 ([`math::Frame`]).
+//! - T. Duff et al., "Building an Orthonormal Basis, Revisited", JCGT 2017 ([`math::Basis`]).
 //! - R. L. Cook, T. Porter, L. Carpenter, "Distributed Ray Tracing", SIGGRAPH 1984 —
 //!   motion blur by tracing each camera sample at its own shutter time ([`gather`],
 //!   [`visibility::motion`], [`scene::motion`]).

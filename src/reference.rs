@@ -18,7 +18,7 @@ use crate::film::Film;
 use crate::gather::{self, GatherPoint};
 use crate::light::{DirectionalVpl, OmniVpl, OrientedVpl};
 use crate::math::{
-    cosine_hemisphere, keyed_rng, luminance, uniform_triangle, Distribution1D, Frame, Rgb,
+    cosine_hemisphere, keyed_rng, luminance, uniform_triangle, Basis, Distribution1D, Rgb,
 };
 use crate::scene::{Bsdf, Scene};
 use crate::solver::shading::ShadeCtx;
@@ -163,7 +163,7 @@ fn trace_path(
             break;
         }
         // Cosine-weighted continuation: f·cos/pdf = π·f.
-        let wi = Frame::from_normal(gp.normal).to_world(cosine_hemisphere(rng.next2()));
+        let wi = Basis::from_normal(gp.normal).to_world(cosine_hemisphere(rng.next2()));
         if wi.dot(gp.ng) <= 0.0 {
             break;
         }

@@ -40,8 +40,8 @@
 
 use super::{importance, DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
 use crate::math::{
-    cosine_hemisphere, domain, keyed_rng, luminance, uniform_sphere, uniform_triangle,
-    Distribution1D, Frame,
+    cosine_hemisphere, domain, keyed_rng, luminance, uniform_sphere, uniform_triangle, Basis,
+    Distribution1D,
 };
 use crate::scene::{Scene, VplDistribution};
 use crate::visibility::{Ray, Visibility};
@@ -404,7 +404,7 @@ impl PathTracer<'_> {
                 if max_bounces == 0 {
                     return out;
                 }
-                let dir = Frame::from_normal(em.normal).to_world(cosine_hemisphere(rng.next2()));
+                let dir = Basis::from_normal(em.normal).to_world(cosine_hemisphere(rng.next2()));
                 (offset_ray(y, em.normal, dir, eps), intensity * PI)
             }
             Source::Point(l) => {
@@ -421,7 +421,7 @@ impl PathTracer<'_> {
             }
             Source::Directional(l) => {
                 let dl = &scene.directional[l as usize];
-                let frame = Frame::from_normal(dl.direction);
+                let frame = Basis::from_normal(dl.direction);
                 let d = crate::math::concentric_disk(rng.next2()) * self.radius;
                 let origin = scene.bounds.center() - dl.direction * (2.0 * self.radius)
                     + frame.s * d.x
@@ -446,7 +446,7 @@ impl PathTracer<'_> {
                 let sin = (1.0 - cos * cos).max(0.0).sqrt();
                 let phi = 2.0 * PI * u1;
                 let local = glam::Vec3::new(sin * phi.cos(), sin * phi.sin(), cos);
-                let dir = Frame::from_normal(sl.direction).to_world(local);
+                let dir = Basis::from_normal(sl.direction).to_world(local);
                 let pdf = 1.0 / (2.0 * PI * (1.0 - sl.cos_outer)).max(1e-12);
                 let ray = Ray {
                     origin: sl.position,
@@ -465,7 +465,7 @@ impl PathTracer<'_> {
                     return out;
                 };
                 let dir = -w;
-                let frame = Frame::from_normal(dir);
+                let frame = Basis::from_normal(dir);
                 let d = crate::math::concentric_disk(rng.next2()) * self.radius;
                 let origin =
                     scene.bounds.center() + w * (2.0 * self.radius) + frame.s * d.x + frame.t * d.y;
@@ -541,7 +541,7 @@ impl PathTracer<'_> {
                 break;
             }
             flux *= rho / q;
-            let dir = Frame::from_normal(ns).to_world(cosine_hemisphere(rng.next2()));
+            let dir = Basis::from_normal(ns).to_world(cosine_hemisphere(rng.next2()));
             if dir.dot(ng) <= 0.0 {
                 break;
             }

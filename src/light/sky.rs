@@ -17,7 +17,7 @@
 //! colour and strength are not derived here, they are parameters.
 
 use super::DirectionalVpl;
-use crate::math::{concentric_disk, Frame, Rgb};
+use crate::math::{concentric_disk, Basis, Rgb};
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
 
@@ -184,7 +184,7 @@ impl Sky {
 /// The sun disc as [`SUN_VPLS`] directional lights around `sun` (towards the sun) of
 /// angular radius `radius`, sharing `irradiance`.
 pub fn sun_vpls(sun: Vec3, radius: f32, irradiance: Rgb) -> Vec<DirectionalVpl> {
-    let frame = Frame::from_normal(sun.normalize_or(Vec3::Y));
+    let frame = Basis::from_normal(sun.normalize_or(Vec3::Y));
     let r = radius.tan();
     (0..SUN_VPLS)
         .map(|k| {

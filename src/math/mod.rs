@@ -21,25 +21,25 @@ pub fn luminance(c: Rgb) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
-/// An orthonormal frame around a unit normal; `to_world` maps local `z` to `n`.
+/// An orthonormal basis around a unit normal; `to_world` maps local `z` to `n`.
 #[derive(Clone, Copy, Debug)]
-pub struct Frame {
+pub struct Basis {
     pub s: Vec3,
     pub t: Vec3,
     pub n: Vec3,
 }
 
-impl Frame {
+impl Basis {
     /// Builds a frame from a unit normal (Duff et al. 2017, "Building an Orthonormal Basis,
     /// Revisited", JCGT 6(1)); continuous except at `n.z = -1`'s sign switch.
     #[inline]
-    pub fn from_normal(n: Vec3) -> Frame {
+    pub fn from_normal(n: Vec3) -> Basis {
         let sign = 1.0f32.copysign(n.z);
         let a = -1.0 / (sign + n.z);
         let b = n.x * n.y * a;
         let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
         let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
-        Frame { s, t, n }
+        Basis { s, t, n }
     }
 
     #[inline]
@@ -68,7 +68,7 @@ mod tests {
         let mut rng = keyed_rng(1, 2, 3);
         for _ in 0..10_000 {
             let n = uniform_sphere(rng.next2());
-            let f = Frame::from_normal(n);
+            let f = Basis::from_normal(n);
             assert!((f.s.length() - 1.0).abs() < 1e-4);
             assert!((f.t.length() - 1.0).abs() < 1e-4);
             assert!(

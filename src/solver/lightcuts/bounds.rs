@@ -16,7 +16,7 @@
 
 use crate::gather::GatherPoint;
 use crate::light::tree::LightNode;
-use crate::math::{Frame, Rgb};
+use crate::math::{Basis, Rgb};
 use crate::scene::Medium;
 use glam::{Vec3, Vec3A};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, PI};
@@ -28,14 +28,14 @@ const SLACK: f32 = 1e-5;
 /// contains the origin (the direction is then unconstrained).
 #[inline]
 pub fn cos_bound_box(a: Vec3, lo: Vec3, hi: Vec3) -> f32 {
-    cos_bound_box_in(&Frame::from_normal(a), lo, hi)
+    cos_bound_box_in(&Basis::from_normal(a), lo, hi)
 }
 
 /// [`cos_bound_box`] with the frame of `a` (`f.n = a`) already built. The box of the
 /// rotated corners is the rotated centre ± the absolute rotation times the half-extent
 /// (the same box as transforming all eight corners, at a quarter of the cost).
 #[inline]
-pub fn cos_bound_box_in(f: &Frame, lo: Vec3, hi: Vec3) -> f32 {
+pub fn cos_bound_box_in(f: &Basis, lo: Vec3, hi: Vec3) -> f32 {
     let c = 0.5 * (lo + hi);
     let h = 0.5 * (hi - lo);
     let lc = f.to_local(c);
@@ -141,14 +141,14 @@ pub struct BoundCtx {
     pub volume: bool,
     /// σt of a medium filling all of space (0: no medium, or a box medium, bound 1).
     pub sigma_t_free: f32,
-    pub normal_frame: Frame,
+    pub normal_frame: Basis,
     /// The gather point's position, its normal and the normal's absolute value, as SIMD
     /// vectors for the box bounds.
     x: Vec3A,
     n: Vec3A,
     n_abs: Vec3A,
     /// Mirror direction of `wo` about the normal, with its frame.
-    pub mirror: Option<(Vec3, Frame)>,
+    pub mirror: Option<(Vec3, Basis)>,
 }
 
 impl BoundCtx {
@@ -156,13 +156,13 @@ impl BoundCtx {
         let n = gp.normal;
         let mirror = (gp.bsdf.ks != Rgb::ZERO).then(|| {
             let r = (2.0 * gp.wo.dot(n) * n - gp.wo).normalize_or(n);
-            (r, Frame::from_normal(r))
+            (r, Basis::from_normal(r))
         });
         BoundCtx {
             gp: *gp,
             volume: gp.is_volume(),
             sigma_t_free: 0.0,
-            normal_frame: Frame::from_normal(n),
+            normal_frame: Basis::from_normal(n),
             x: gp.position.into(),
             n: n.into(),
             n_abs: n.abs().into(),
@@ -185,7 +185,7 @@ impl BoundCtx {
 /// Upper bound of the BRDF over incident directions whose cosine to the mirror direction
 /// is at most `cos_r(mirror, frame)` (Lambert + normalised Phong).
 #[inline]
-fn brdf_bound(b: &BoundCtx, cos_r: impl FnOnce(Vec3, &Frame) -> f32) -> Rgb {
+fn brdf_bound(b: &BoundCtx, cos_r: impl FnOnce(Vec3, &Basis) -> f32) -> Rgb {
     let bsdf = &b.gp.bsdf;
     let diffuse = bsdf.kd * FRAC_1_PI;
     let Some((r, fr)) = &b.mirror else {
