@@ -11,11 +11,11 @@
 //!   `f · E · max(0, −n·δ) · V`.
 
 pub mod clamp;
-pub mod environment;
+// Emitters described by the scene; re-exported where the lights are made from them.
+pub use crate::scene::{environment, sky};
 pub mod generate;
 pub mod importance;
 pub mod io;
-pub mod sky;
 pub mod spot;
 pub mod tree;
 

@@ -4,14 +4,16 @@
 //! Nothing here knows about solvers.
 
 pub mod camera;
+pub mod environment;
 pub mod file;
 pub mod material;
 pub mod medium;
 pub mod motion;
 pub mod obj;
+pub mod sky;
 
-use crate::light::environment::Environment;
 pub use camera::Camera;
+use environment::Environment;
 pub use material::{Bsdf, Material, Texture};
 pub use medium::Medium;
 pub use motion::SceneMotion;
@@ -736,7 +738,7 @@ impl Scene {
                             ),
                         ));
                     }
-                    let sky = crate::light::sky::Sky::new(sun, t);
+                    let sky = sky::Sky::new(sun, t);
                     let (w, h) = (256, 128);
                     let texels = sky.tabulate(w, h).into_iter().map(|c| c * ks).collect();
                     let env = Environment::new(w, h, texels, 0.0, env_count);
@@ -745,16 +747,7 @@ impl Scene {
                     }
                     environment = Some(env);
                     if sun.y > 0.0 && kn > 0.0 {
-                        for v in crate::light::sky::sun_vpls(
-                            sun,
-                            crate::light::sky::SUN_RADIUS * rs,
-                            e * kn,
-                        ) {
-                            directional.push(DirectionalSource {
-                                direction: v.direction,
-                                irradiance: v.irradiance,
-                            });
-                        }
+                        directional.extend(sky::sun_sources(sun, sky::SUN_RADIUS * rs, e * kn));
                     }
                 }
                 &LightDesc::Spot {

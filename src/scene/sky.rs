@@ -16,7 +16,7 @@
 //! `sun_irradiance · sun_scale` (W/m² on a surface facing the sun): the model's sun
 //! colour and strength are not derived here, they are parameters.
 
-use super::DirectionalVpl;
+use super::DirectionalSource;
 use crate::math::{concentric_disk, Basis, Rgb};
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
@@ -183,7 +183,7 @@ impl Sky {
 
 /// The sun disc as [`SUN_VPLS`] directional lights around `sun` (towards the sun) of
 /// angular radius `radius`, sharing `irradiance`.
-pub fn sun_vpls(sun: Vec3, radius: f32, irradiance: Rgb) -> Vec<DirectionalVpl> {
+pub fn sun_sources(sun: Vec3, radius: f32, irradiance: Rgb) -> Vec<DirectionalSource> {
     let frame = Basis::from_normal(sun.normalize_or(Vec3::Y));
     let r = radius.tan();
     (0..SUN_VPLS)
@@ -196,7 +196,7 @@ pub fn sun_vpls(sun: Vec3, radius: f32, irradiance: Rgb) -> Vec<DirectionalVpl> 
             ];
             let d = concentric_disk(u) * r;
             let towards = (frame.n + frame.s * d.x + frame.t * d.y).normalize();
-            DirectionalVpl {
+            DirectionalSource {
                 direction: -towards,
                 irradiance: irradiance / SUN_VPLS as f32,
             }
@@ -256,7 +256,7 @@ mod tests {
     #[test]
     fn sun_disc_shares_the_irradiance_within_its_radius() {
         let sun = dir(30.0, 10.0);
-        let v = sun_vpls(sun, 3.0 * SUN_RADIUS, Rgb::splat(160.0));
+        let v = sun_sources(sun, 3.0 * SUN_RADIUS, Rgb::splat(160.0));
         assert_eq!(v.len(), SUN_VPLS);
         let total: Rgb = v.iter().map(|l| l.irradiance).sum();
         assert!((total - Rgb::splat(160.0)).abs().max_element() < 1e-3);
