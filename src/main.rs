@@ -189,9 +189,6 @@ fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
     pb
 }
 
-/// Checks the render flag `render` and `sweep` share that the scene file has no key for;
-/// the overrides of scene-file values (`--width`, `--vpls`, `--bounces`, `--clamp`, …) are
-/// held to the file's own limits by [`Scene::load`].
 /// `--method`, else the scene's `[render] method` (an unknown name is an error at its
 /// line), else brute force.
 fn method_of(flag: Option<SolverKind>, scene: &Scene) -> Result<SolverKind> {
@@ -321,10 +318,7 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let spot = match a.spot_error {
         None => None,
         Some(0.0) => Some(SpotMode::Exact),
-        Some(e) if e.is_finite() && e > 0.0 => Some(SpotMode::Cut {
-            error: e,
-            max_cut: LightcutsSettings::default().max_cut,
-        }),
+        Some(e) if e.is_finite() && e > 0.0 => Some(manylight::solver::spot_cut(e)),
         Some(e) => {
             return Err(Error::Usage(format!(
                 "--spot-error must be finite and >= 0, got {e}"

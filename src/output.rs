@@ -158,6 +158,20 @@ fn describe(ft: fs::FileType) -> &'static str {
     }
 }
 
+/// Refuses an existing output `path` that is not a regular file.
+fn require_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FilmError> {
+    if meta.is_file() {
+        return Ok(());
+    }
+    Err(refuse(
+        path,
+        format!(
+            "output path is {}; only regular files are replaced",
+            describe(meta.file_type())
+        ),
+    ))
+}
+
 fn identity_of_existing(path: &Path) -> Option<Identity> {
     let meta = fs::metadata(path).ok()?;
     Some(Identity {
@@ -207,15 +221,7 @@ impl Outputs {
                         "output path is a symbolic link to nothing; remove it first",
                     )
                 })?;
-                if !meta.is_file() {
-                    return Err(refuse(
-                        path,
-                        format!(
-                            "output path is {}; only regular files are replaced",
-                            describe(meta.file_type())
-                        ),
-                    ));
-                }
+                require_regular(path, &meta)?;
                 let canonical = fs::canonicalize(path)
                     .map_err(|e| FilmError::io(path, "resolve output path", e))?;
                 let anchor = canonical
@@ -281,15 +287,7 @@ impl Outputs {
                 let mut anchor = anchor;
                 // `missing/../file` names an existing file once `..` is resolved.
                 if let Ok(meta) = fs::metadata(&canonical) {
-                    if !meta.is_file() {
-                        return Err(refuse(
-                            path,
-                            format!(
-                                "output path is {}; only regular files are replaced",
-                                describe(meta.file_type())
-                            ),
-                        ));
-                    }
+                    require_regular(path, &meta)?;
                     inode = Some((meta.dev(), meta.ino()));
                     canonical = fs::canonicalize(&canonical).unwrap_or(canonical);
                     anchor = canonical.parent().map_or(anchor, Path::to_path_buf);
@@ -572,9 +570,19 @@ fn name_temp(temp: Temp, dir: &Path) -> io::Result<PathBuf> {
         }
         let to = dir.join(temp_name());
         register_named(&to);
-        let r = fs::rename(&p, &to);
-        forget_named(&p);
-        return r.map(|()| to);
+        return match fs::rename(&p, &to) {
+            Ok(()) => {
+                forget_named(&p);
+                Ok(to)
+            }
+            // The file keeps its old name: remove it, or it would outlive the run.
+            Err(e) => {
+                forget_named(&to);
+                let _ = fs::remove_file(&p);
+                forget_named(&p);
+                Err(e)
+            }
+        };
     }
     #[cfg(target_os = "linux")]
     {

@@ -184,15 +184,20 @@ pub struct SolverSettings {
 }
 
 /// The spot stage when `--spot-error` is not given: exact for brute force (the
-/// reference), else a lightcut at the Lightcuts paper's 2% threshold and 1000-node cap.
+/// reference), else [`spot_cut`] at the Lightcuts paper's 2% threshold.
 pub fn default_spot_mode(method: SolverKind) -> crate::light::spot::SpotMode {
-    use crate::light::spot::SpotMode;
     match method {
-        SolverKind::Brute => SpotMode::Exact,
-        _ => SpotMode::Cut {
-            error: 0.02,
-            max_cut: 1000,
-        },
+        SolverKind::Brute => crate::light::spot::SpotMode::Exact,
+        _ => spot_cut(lightcuts::LightcutsSettings::default().error),
+    }
+}
+
+/// A lightcut over the spot lights at relative `error`, capped at Lightcuts' default cut
+/// size (the paper's 1000 nodes).
+pub fn spot_cut(error: f32) -> crate::light::spot::SpotMode {
+    crate::light::spot::SpotMode::Cut {
+        error,
+        max_cut: lightcuts::LightcutsSettings::default().max_cut,
     }
 }
 
