@@ -16,12 +16,12 @@
 
 use crate::film::Film;
 use crate::gather::{self, GatherPoint};
+use crate::light::shading::ShadeCtx;
 use crate::light::{DirectionalVpl, OmniVpl, OrientedVpl};
 use crate::math::{
     cosine_hemisphere, keyed_rng, luminance, uniform_triangle, Basis, Distribution1D, Rgb,
 };
 use crate::scene::{Bsdf, Scene};
-use crate::solver::shading::ShadeCtx;
 use crate::visibility::{Ray, Visibility};
 use glam::DVec3;
 use rayon::prelude::*;

@@ -307,7 +307,7 @@ pub fn solve_region(
     let w = gather.width;
     let points = gather.pixel_start[rows.end * w] - gather.pixel_start[rows.start * w];
     let (spot_rays, spot_cut) =
-        crate::light::spot::add_direct(scene, gather, vis, &mut film, rows, mode);
+        crate::solver::cut::spot::add_direct(scene, gather, vis, &mut film, rows, mode);
     if !scene.spot_lights.is_empty() {
         stats.shadow_rays += spot_rays;
         stats

@@ -524,7 +524,7 @@ fn many_spot_lights_are_cut_within_the_error_band() {
         settings.lightcuts.max_cut = max_cut;
         // The spot stage has its own setting; brute force keeps its exact sum.
         if method != SolverKind::Brute {
-            settings.spot = Some(manylight::light::spot::SpotMode::Cut { error, max_cut });
+            settings.spot = Some(manylight::solver::cut::spot::SpotMode::Cut { error, max_cut });
         }
         let (f, stats, _) = solve(
             &scene,

@@ -9,17 +9,15 @@ use glam::Vec3;
 use indicatif::ProgressBar;
 use manylight::film::metrics;
 use manylight::gather::GatherPoint;
+use manylight::light::shading::ShadeCtx;
 use manylight::light::tree::{LightNode, LightTree};
 use manylight::light::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
 use manylight::math::Aabb;
 use manylight::math::Rgb;
 use manylight::render::solve;
 use manylight::scene::{Bsdf, Medium};
-use manylight::solver::lightcuts::bounds::{
-    directional_cluster_bound, point_cluster_bound, BoundCtx,
-};
+use manylight::solver::cut::bounds::{directional_cluster_bound, point_cluster_bound, BoundCtx};
 use manylight::solver::lightcuts::LightcutsSettings;
-use manylight::solver::shading::ShadeCtx;
 use manylight::solver::{SolverKind, SolverSettings};
 use manylight::visibility;
 use proptest::prelude::*;

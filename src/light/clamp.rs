@@ -9,9 +9,9 @@
 
 use super::importance;
 use super::LightSet;
+use crate::light::shading::ShadeCtx;
 use crate::math::luminance;
 use crate::scene::Scene;
-use crate::solver::shading::ShadeCtx;
 use crate::visibility::Visibility;
 use rayon::prelude::*;
 

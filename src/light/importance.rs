@@ -16,9 +16,9 @@
 //! so the set is the same for any thread count.
 
 use super::OrientedVpl;
+use crate::light::shading::ShadeCtx;
 use crate::math::{domain, keyed_rng, luminance};
 use crate::scene::Scene;
-use crate::solver::shading::ShadeCtx;
 use crate::visibility::{Ray, Visibility};
 use rayon::prelude::*;
 

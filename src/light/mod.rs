@@ -16,6 +16,7 @@ pub use crate::scene::{environment, sky};
 pub mod generate;
 pub mod importance;
 pub mod io;
+pub mod shading;
 pub mod spot;
 pub mod tree;
 

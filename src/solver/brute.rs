@@ -16,9 +16,9 @@
 //! With a medium the vectorised Lambertian path is left out (the scalar path applies the
 //! transmittance); volume gather points skip the tangent-plane cull.
 
-use super::shading::ShadeCtx;
 use super::{tiles, Frame, Solver, SolverStats};
 use crate::film::Film;
+use crate::light::shading::ShadeCtx;
 use crate::light::{tree::merge_cones, tree::morton, OmniVpl, OrientedVpl};
 use crate::math::Aabb;
 use crate::math::Rgb;

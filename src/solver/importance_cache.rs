@@ -38,9 +38,9 @@
 
 use super::matrix::{self, Lights, Phase};
 use super::mrcs::sample_rows;
-use super::shading::ShadeCtx;
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
+use crate::light::shading::ShadeCtx;
 use crate::math::{domain, keyed_rng};
 use crate::visibility::Ray;
 use glam::{DVec3, Vec3};

@@ -25,10 +25,10 @@
 //! per-slice budget globally) are our choice and the note says so.
 
 use super::matrix::{self, cluster, ColMatrix, ColumnBatch, Lights, Phase};
-use super::shading::ShadeCtx;
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::gather::GatherBuffer;
+use crate::light::shading::ShadeCtx;
 use crate::math::{domain, keyed_rng};
 use glam::DVec3;
 use rayon::prelude::*;

@@ -5,14 +5,13 @@
 //! batches through [`Visibility::occluded_batch`].
 
 pub mod brute;
-pub mod cut_heap;
+pub mod cut;
 pub mod importance_cache;
 pub mod lightcuts;
 pub mod lightslice;
 pub mod matrix;
 pub mod mdlc;
 pub mod mrcs;
-pub mod shading;
 
 use crate::film::Film;
 use crate::gather::GatherBuffer;
@@ -180,22 +179,22 @@ pub struct SolverSettings {
     pub mdlc: mdlc::MdlcSettings,
     /// How the spot lights' direct light is summed, a stage of its own whatever the
     /// method; `None` = [`default_spot_mode`].
-    pub spot: Option<crate::light::spot::SpotMode>,
+    pub spot: Option<crate::solver::cut::spot::SpotMode>,
 }
 
 /// The spot stage when `--spot-error` is not given: exact for brute force (the
 /// reference), else [`spot_cut`] at the Lightcuts paper's 2% threshold.
-pub fn default_spot_mode(method: SolverKind) -> crate::light::spot::SpotMode {
+pub fn default_spot_mode(method: SolverKind) -> crate::solver::cut::spot::SpotMode {
     match method {
-        SolverKind::Brute => crate::light::spot::SpotMode::Exact,
+        SolverKind::Brute => crate::solver::cut::spot::SpotMode::Exact,
         _ => spot_cut(lightcuts::LightcutsSettings::default().error),
     }
 }
 
 /// A lightcut over the spot lights at relative `error`, capped at Lightcuts' default cut
 /// size (the paper's 1000 nodes).
-pub fn spot_cut(error: f32) -> crate::light::spot::SpotMode {
-    crate::light::spot::SpotMode::Cut {
+pub fn spot_cut(error: f32) -> crate::solver::cut::spot::SpotMode {
+    crate::solver::cut::spot::SpotMode::Cut {
         error,
         max_cut: lightcuts::LightcutsSettings::default().max_cut,
     }

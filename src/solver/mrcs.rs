@@ -20,10 +20,10 @@
 //! every one is rendered with weight exactly 1 (brute force on them).
 
 use super::matrix::{self, cluster, ColumnBatch, Lights, Phase};
-use super::shading::ShadeCtx;
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::gather::GatherBuffer;
+use crate::light::shading::ShadeCtx;
 use crate::math::{domain, key, keyed_rng};
 use glam::DVec3;
 use rayon::prelude::*;

@@ -73,11 +73,12 @@
 //! batch for [`crate::visibility::Visibility::occluded_batch`]; the samples' full cuts and
 //! the fall-back full cuts refine in lockstep as in [`super::Lightcuts`].
 
-use super::{Lightcuts, Scratch, Trees};
+use super::{Lightcuts, Scratch};
 use crate::film::Film;
 use crate::gather::{self, GatherPoint};
+use crate::light::shading::ShadeCtx;
 use crate::light::tree::LightNode;
-use crate::solver::shading::ShadeCtx;
+use crate::solver::cut::Trees;
 use crate::solver::{tiles, Frame, SolverStats};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -361,7 +362,7 @@ fn sample_cuts(
                 nodes.shrink_to_fit();
                 out.push(Sample {
                     gp: chunk[c],
-                    total: super::magnitude(sc.cuts[c].total.as_vec3()).max(0.0),
+                    total: crate::solver::cut::magnitude(sc.cuts[c].total.as_vec3()).max(0.0),
                     nodes,
                 });
             }
@@ -517,7 +518,7 @@ struct ReconScratch {
 #[allow(clippy::too_many_arguments)]
 fn recon_cut(
     trees: &Trees<'_>,
-    ctxs: &(ShadeCtx, super::bounds::BoundCtx),
+    ctxs: &(ShadeCtx, crate::solver::cut::bounds::BoundCtx),
     samples: &[&Sample],
     limit: f32,
     max_cut: u32,
@@ -565,7 +566,7 @@ fn recon_cut(
             let risk = if leaf {
                 let e = trees.eval(ctxs, v.tree, node);
                 evaluated = Some(e);
-                super::magnitude(e.0)
+                crate::solver::cut::magnitude(e.0)
             } else {
                 trees.node_bound(&ctxs.1, v.tree, node)
             };
@@ -615,7 +616,7 @@ fn recon_cut(
         // no more than the per-node error budget, i.e. its estimate is within `limit`.
         // Brighter nodes (the sun through blinds, one bright light) get a ray: their
         // shadows can be narrower than the block, between samples that all see them.
-        if all_vis && super::magnitude(est) <= limit {
+        if all_vis && crate::solver::cut::magnitude(est) <= limit {
             counts.interpolated += 1;
             total += est.as_dvec3();
         } else {
@@ -720,7 +721,7 @@ pub(super) fn render(
                                 near.iter().map(|s| s.total).sum::<f32>() / near.len() as f32;
                             let ctxs = (
                                 ShadeCtx::new(*gp, eps, clamp).with_medium(medium),
-                                super::bounds::BoundCtx::new(gp).with_medium(medium),
+                                crate::solver::cut::bounds::BoundCtx::new(gp).with_medium(medium),
                             );
                             let (t, size, bound) = recon_cut(
                                 trees,

@@ -3,13 +3,13 @@
 //! inside or touching the cluster's box, coincident lights and opposite normals, volume
 //! gather points and media (filling space or a box).
 
-use super::bounds::{directional_cluster_bound, point_cluster_bound, BoundCtx};
 use crate::gather::GatherPoint;
+use crate::light::shading::ShadeCtx;
 use crate::light::tree::LightTree;
 use crate::light::{DirectionalVpl, OmniVpl, OrientedVpl};
 use crate::math::{keyed_rng, uniform_sphere, Rgb, Rng};
 use crate::scene::{Bsdf, Medium};
-use crate::solver::shading::ShadeCtx;
+use crate::solver::cut::bounds::{directional_cluster_bound, point_cluster_bound, BoundCtx};
 use glam::Vec3;
 
 fn random_bsdf(rng: &mut Rng) -> Bsdf {
@@ -249,9 +249,10 @@ fn merged_cones_contain_their_children() {
 /// limit falls as occluded representatives are found), so both paths are exercised.
 #[test]
 fn final_cuts_keep_the_stopping_rule_with_parked_nodes() {
-    use super::{magnitude, Lightcuts, Scratch, Trees};
+    use super::{Lightcuts, Scratch};
     use crate::light::tree::LightTrees;
     use crate::scene::{Overrides, Scene};
+    use crate::solver::cut::{magnitude, Trees};
     use crate::solver::{Frame, SolverStats};
     use crate::visibility::{self, BackendKind};
 

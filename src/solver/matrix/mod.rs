@@ -19,8 +19,8 @@
 
 pub mod cluster;
 
-use super::shading::ShadeCtx;
 use super::Frame;
+use crate::light::shading::ShadeCtx;
 use crate::light::LightSet;
 use crate::math::Rgb;
 use crate::visibility::Ray;

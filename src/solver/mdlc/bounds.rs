@@ -19,12 +19,12 @@
 //! directions; ours takes the maximum of each point's BRDF over all directions for gather
 //! clusters (loose for sharp glossy lobes, which then refine to single gather points),
 //! and single gather points use the Lightcuts bounds with the glossy lobe
-//! ([`crate::solver::lightcuts::bounds`]).
+//! ([`crate::solver::cut::bounds`]).
 
 use super::gather_tree::GatherNode;
 use crate::light::tree::LightNode;
 use crate::math::Rgb;
-use crate::solver::lightcuts::bounds::{cos_bound_box, cos_bound_cone};
+use crate::solver::cut::bounds::{cos_bound_box, cos_bound_cone};
 use std::f32::consts::PI;
 
 /// Relative slack against f32 rounding (as in the Lightcuts bounds).

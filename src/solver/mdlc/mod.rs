@@ -36,12 +36,12 @@
 pub mod bounds;
 pub mod gather_tree;
 
-use super::cut_heap::CutHeap;
-use super::lightcuts::bounds::BoundCtx;
-use super::lightcuts::{frame_trees, Trees};
-use super::shading::ShadeCtx;
+use super::cut::bounds::BoundCtx;
+use super::cut::heap::CutHeap;
+use super::cut::{frame_trees, magnitude, Trees};
 use super::{tiles, Frame, Solver, SolverStats};
 use crate::film::Film;
+use crate::light::shading::ShadeCtx;
 use crate::light::tree::{Kind, LightNode};
 use crate::math::Rgb;
 use crate::visibility::Ray;
@@ -98,12 +98,6 @@ pub fn scratch_bytes(points: u64, settings: &MdlcSettings) -> u64 {
         .saturating_mul(u64::from(settings.max_cut))
         .saturating_mul(per_pair);
     held.saturating_mul(per_point).saturating_add(cuts)
-}
-
-/// The scalar bounds and estimates are compared by (RGB channel sum, as Lightcuts).
-#[inline]
-fn magnitude(c: Rgb) -> f32 {
-    c.x + c.y + c.z
 }
 
 /// A pair of the cut.

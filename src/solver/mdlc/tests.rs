@@ -6,12 +6,12 @@
 use super::bounds::{directional_pair_bound, point_pair_bound};
 use super::gather_tree::{build, GatherNode};
 use crate::gather::GatherPoint;
+use crate::light::shading::ShadeCtx;
 use crate::light::tree::LightTree;
 use crate::light::{DirectionalVpl, OmniVpl, OrientedVpl};
 use crate::math::{keyed_rng, uniform_sphere, Rgb, Rng};
 use crate::scene::Bsdf;
 use crate::solver::lightcuts::tests::check;
-use crate::solver::shading::ShadeCtx;
 use glam::Vec3;
 
 fn random_bsdf(rng: &mut Rng) -> Bsdf {
