@@ -1,6 +1,6 @@
 //! Command-line interface (clap derive); the doc comments are the `--help` text.
 
-use crate::solver::SolverKind;
+use crate::solver::{Method, MethodArgs, MethodParser, TABLE};
 use crate::sweep::Metric;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -101,9 +101,10 @@ pub enum BackendArg {
 pub struct RenderArgs {
     /// Scene file (TOML).
     pub scene: PathBuf,
-    /// Many-light method [default: the scene's `[render] method`, else brute].
-    #[arg(long, value_enum)]
-    pub method: Option<SolverKind>,
+    /// Many-light method [default: the scene's `[render] method`, else brute]; each
+    /// method's flags are listed under its heading and refused with another method.
+    #[arg(long, value_parser = MethodParser(TABLE))]
+    pub method: Option<&'static Method>,
     /// Visibility backend [default: embree when built with it, else bvh].
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
@@ -144,6 +145,14 @@ pub struct RenderArgs {
     /// else 0.02].
     #[arg(long, value_name = "E")]
     pub spot_error: Option<f32>,
+    /// Write a false-colour PNG of the cut size per pixel (lightcuts and mdlc; legend in
+    /// docs/methods.md).
+    #[arg(long, value_name = "FILE.png")]
+    pub cut_image: Option<PathBuf>,
+    /// Write the per-pixel upper bound of the approximation error (sum of the cut's node
+    /// bounds, summed over the RGB channels) as an EXR (lightcuts and mdlc).
+    #[arg(long, value_name = "FILE.exr")]
+    pub bound_image: Option<PathBuf>,
     /// Print no progress or summary.
     #[arg(long, short)]
     pub quiet: bool,
@@ -151,11 +160,7 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub scene_overrides: SceneOverrideArgs,
     #[command(flatten)]
-    pub lightcuts: LightcutsArgs,
-    #[command(flatten)]
-    pub matrix: MatrixArgs,
-    #[command(flatten)]
-    pub ic: IcArgs,
+    pub methods: MethodArgs,
 }
 
 /// `manylight prepare`: the scene options that decide the VPLs (as `render` has them).
@@ -180,56 +185,17 @@ pub struct PrepareArgs {
     pub scene_overrides: SceneOverrideArgs,
 }
 
-/// Lightcuts settings (Walter et al. 2005); the defaults are the paper's.
-#[derive(Args, Debug)]
-#[command(next_help_heading = "Lightcuts and Multidimensional Lightcuts")]
-pub struct LightcutsArgs {
-    /// Lightcuts and mdlc: relative error threshold of a cut (paper: 0.02, from Weber's law).
-    #[arg(long, default_value_t = 0.02)]
-    pub error: f32,
-    /// Lightcuts: maximum cut size per gather point (paper: 1000); mdlc: maximum pairs
-    /// per pixel (default 4000).
-    #[arg(long)]
-    pub max_cut: Option<u32>,
-    /// Lightcuts and mdlc: write a false-colour PNG of the cut size per pixel (legend in docs/methods.md).
-    #[arg(long, value_name = "FILE.png")]
-    pub cut_image: Option<PathBuf>,
-    /// Lightcuts: write the per-pixel upper bound of the approximation error (sum of the
-    /// cut's node bounds, summed over the RGB channels) as an EXR.
-    #[arg(long, value_name = "FILE.exr")]
-    pub bound_image: Option<PathBuf>,
-    /// Lightcuts: edge in pixels of the tiles whose gather points refine their cuts in
-    /// lockstep, one shadow-ray batch per refinement step. Small tiles keep the cuts in
-    /// flight in cache; the image does not depend on it.
-    #[arg(long, default_value_t = crate::solver::lightcuts::LightcutsSettings::default().tile, value_name = "PIXELS")]
-    pub cut_tile: usize,
-    /// Lightcuts: reconstruction cuts (Walter et al. 2005) — full cuts only at sparse image
-    /// samples (corners of blocks, subdivided at geometric discontinuities); every other
-    /// gather point reuses their cuts and visibility, tracing shadow rays only where the
-    /// samples disagree. Pays off with several samples per pixel (`--spp`).
-    #[arg(long)]
-    pub reconstruct: bool,
-    /// Lightcuts --reconstruct: edge of the coarsest sample blocks, pixels.
-    #[arg(long, value_name = "PIXELS", default_value_t = 8)]
-    pub recon_spacing: u32,
-    /// Lightcuts --reconstruct: smallest block edge reached by subdivision, pixels.
-    #[arg(long, value_name = "PIXELS", default_value_t = 1)]
-    pub recon_min_block: u32,
-    /// Lightcuts --reconstruct: how far apart (in frontal pixel footprints per block pixel)
-    /// points may be and still share samples; smaller splits more on oblique surfaces.
-    #[arg(long, value_name = "R", default_value_t = crate::solver::lightcuts::reconstruct::ReconstructSettings::default().reach)]
-    pub recon_reach: f32,
-}
-
 /// `manylight sweep`: error against time.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
     /// Scene file (TOML).
     pub scene: PathBuf,
     /// Methods to sweep, comma-separated. Knobs: brute `vpl_fraction` (1/64, 1/16, 1/4, 1:
-    /// a stratified subset of the VPLs, scaled up), lightcuts `error` (0.1 … 0.005).
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [SolverKind::Brute, SolverKind::Lightcuts])]
-    pub methods: Vec<SolverKind>,
+    /// a stratified subset of the VPLs, scaled up), lightcuts and mdlc `error` (0.1 …
+    /// 0.005), mrcs and lightslice `columns`, importance-caching `samples`; the methods'
+    /// other flags apply to every run.
+    #[arg(long, value_parser = MethodParser(TABLE), value_delimiter = ',', default_values = ["brute", "lightcuts"])]
+    pub methods: Vec<&'static Method>,
     /// Output directory (results.csv, error_vs_time.png, reference.exr).
     #[arg(long, short, value_name = "DIR")]
     pub out: PathBuf,
@@ -258,62 +224,13 @@ pub struct SweepArgs {
     /// Use the VPLs from this file instead of generating them.
     #[arg(long, value_name = "FILE")]
     pub load_vpls: Option<PathBuf>,
-    /// Lightcuts: maximum cut size per gather point (paper: 1000).
-    #[arg(long, default_value_t = 1000)]
-    pub max_cut: u32,
     /// Print no progress or summary.
     #[arg(long, short)]
     pub quiet: bool,
     #[command(flatten)]
     pub scene_overrides: SceneOverrideArgs,
-}
-
-/// Matrix methods: MRCS (Hašan et al. 2007) and LightSlice (Ou & Pellacini 2011).
-#[derive(Args, Debug)]
-#[command(next_help_heading = "Matrix methods (mrcs, lightslice)")]
-pub struct MatrixArgs {
-    /// MRCS: sampled rows (gather points) of the reduced matrix (paper: 300). The reduced
-    /// matrix takes rows × lights × 4 bytes.
-    #[arg(long, default_value_t = 300)]
-    pub rows: usize,
-    /// MRCS: column budget, i.e. clusters, each rendered by one light (paper: 900).
-    /// LightSlice: clusters per slice after refinement.
-    #[arg(long, default_value_t = 900)]
-    pub columns: usize,
-    /// LightSlice: slices (gather points clustered by position and normal), one
-    /// reduced-matrix row each.
-    #[arg(long, default_value_t = 512)]
-    pub slices: usize,
-    /// LightSlice: global clusters before the per-slice refinement [default: columns / 3].
-    #[arg(long)]
-    pub global_columns: Option<usize>,
-    /// LightSlice: nearest slices (itself included) whose rows refine a slice's clusters.
-    #[arg(long, default_value_t = 8)]
-    pub neighbours: usize,
-    /// LightSlice: share of the global column norm in each slice's representative pdf
-    /// (0 = the paper's local norm only, which loses lights dark on the neighbour rows).
-    #[arg(long, default_value_t = 0.3)]
-    pub defensive: f64,
-}
-
-/// Importance Caching (Georgiev et al. 2012).
-#[derive(Args, Debug)]
-#[command(next_help_heading = "Importance caching")]
-pub struct IcArgs {
-    /// Importance caching: records (gather points with a full, visibility-aware matrix
-    /// row; at most 24 bytes per light each).
-    #[arg(long, default_value_t = 2048)]
-    pub records: usize,
-    /// Importance caching: VPL samples (shadow rays) per gather point.
-    #[arg(long, default_value_t = 16)]
-    pub samples: usize,
-    /// Importance caching: nearest records mixed at a gather point.
-    #[arg(long, default_value_t = 4)]
-    pub ic_neighbours: usize,
-    /// Importance caching: baseline that samples lights proportionally to their power
-    /// (same sample count, no records).
-    #[arg(long)]
-    pub sample_by_power: bool,
+    #[command(flatten)]
+    pub method_flags: MethodArgs,
 }
 
 /// Command-line values that override the scene file (shared by `render`, `prepare` and

@@ -13,13 +13,7 @@ use manylight::output::{self, Kind, Outputs};
 use manylight::render::{self, RenderConfig};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::cut::spot::SpotMode;
-use manylight::solver::importance_cache::IcSettings;
-use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
-use manylight::solver::lightcuts::LightcutsSettings;
-use manylight::solver::lightslice::LightSliceSettings;
-use manylight::solver::mdlc::MdlcSettings;
-use manylight::solver::mrcs::MrcsSettings;
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::{Method, METHODS};
 use manylight::visibility::{self, BackendKind};
 use serde_json::json;
 use std::io::IsTerminal;
@@ -54,9 +48,6 @@ fn emit(args: std::fmt::Arguments<'_>, newline: bool) {
         std::process::exit(1);
     }
 }
-
-/// Upper limit of the matrix methods' counts (rows, columns, slices, neighbours).
-const MAX_MATRIX_DIM: usize = 1 << 20;
 
 fn main() -> ExitCode {
     if let Err(e) = output::install_signal_cleanup("manylight") {
@@ -191,26 +182,31 @@ fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
 
 /// `--method`, else the scene's `[render] method` (an unknown name is an error at its
 /// line), else brute force.
-fn method_of(flag: Option<SolverKind>, scene: &Scene) -> Result<SolverKind> {
-    use clap::ValueEnum;
+fn method_of(flag: Option<&'static Method>, scene: &Scene) -> Result<&'static Method> {
     match (flag, &scene.method) {
         (Some(m), _) => Ok(m),
-        (None, Some((name, line))) => SolverKind::from_str(name, false).map_err(|_| {
-            let known: Vec<&str> = SolverKind::value_variants()
-                .iter()
-                .map(|k| k.name())
-                .collect();
+        (None, Some((name, line))) => manylight::solver::method(name).ok_or_else(|| {
             Error::input(
                 &scene.path,
                 Some(*line),
                 format!(
                     "render.method: unknown method `{name}` (known: {})",
-                    known.join(", ")
+                    manylight::solver::TABLE.names().join(", ")
                 ),
             )
         }),
-        (None, None) => Ok(SolverKind::Brute),
+        (None, None) => Ok(&manylight::solver::brute::METHOD),
     }
+}
+
+/// The methods whose solvers report the per-pixel image `name`.
+fn reporting(name: &str) -> String {
+    let m: Vec<&str> = METHODS
+        .iter()
+        .filter(|m| (m.defaults)().images().iter().any(|(n, _)| *n == name))
+        .map(|m| m.name)
+        .collect();
+    m.join(" or ")
 }
 
 fn run_render(a: &RenderArgs) -> Result<()> {
@@ -222,98 +218,18 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     ov.spp = a.spp;
     let scene = Scene::load(&a.scene, &ov)?;
     let (spp, method) = (scene.spp, method_of(a.method, &scene)?);
-    let lc = &a.lightcuts;
-    if !(lc.error.is_finite() && lc.error > 0.0) {
-        return Err(Error::Usage(format!(
-            "--error must be finite and > 0, got {}",
-            lc.error
-        )));
-    }
-    if lc.max_cut == Some(0) {
-        return Err(Error::Usage("--max-cut must be at least 1".into()));
-    }
-    if method != SolverKind::Lightcuts && lc.reconstruct {
-        return Err(Error::Usage(
-            "--reconstruct needs --method lightcuts".into(),
-        ));
-    }
-    for (name, v) in [
-        ("--recon-spacing", lc.recon_spacing),
-        ("--recon-min-block", lc.recon_min_block),
+    let settings = a.methods.settings(method).map_err(Error::Usage)?;
+    let images = settings.images();
+    for (flag, path, name) in [
+        ("--cut-image", &a.cut_image, "cut_size"),
+        ("--bound-image", &a.bound_image, "error_bound"),
     ] {
-        if !(1..=4096).contains(&v) {
-            return Err(Error::Usage(format!("{name} must be in 1..=4096, got {v}")));
-        }
-    }
-    if !(lc.recon_reach.is_finite() && lc.recon_reach > 0.0) {
-        return Err(Error::Usage(format!(
-            "--recon-reach must be finite and > 0, got {}",
-            lc.recon_reach
-        )));
-    }
-    let rd = ReconstructSettings::default();
-    if !lc.reconstruct
-        && (lc.recon_spacing != rd.spacing
-            || lc.recon_min_block != rd.min_block
-            || lc.recon_reach != rd.reach)
-    {
-        return Err(Error::Usage(
-            "--recon-spacing, --recon-min-block and --recon-reach need --reconstruct".into(),
-        ));
-    }
-    if lc.cut_tile == 0 {
-        return Err(Error::Usage("--cut-tile must be at least 1".into()));
-    }
-    if !matches!(method, SolverKind::Lightcuts | SolverKind::Mdlc)
-        && (lc.cut_image.is_some() || lc.bound_image.is_some())
-    {
-        return Err(Error::Usage(
-            "--cut-image and --bound-image need --method lightcuts or mdlc".into(),
-        ));
-    }
-    let mx = &a.matrix;
-    for (name, v) in [
-        ("--rows", mx.rows),
-        ("--columns", mx.columns),
-        ("--slices", mx.slices),
-        ("--neighbours", mx.neighbours),
-        ("--global-columns", mx.global_columns.unwrap_or(1)),
-    ] {
-        if !(1..=MAX_MATRIX_DIM).contains(&v) {
+        if path.is_some() && !images.iter().any(|(n, _)| *n == name) {
             return Err(Error::Usage(format!(
-                "{name} must be in 1..={MAX_MATRIX_DIM}, got {v}"
+                "{flag} needs --method {}",
+                reporting(name)
             )));
         }
-    }
-    if !(mx.defensive.is_finite() && mx.defensive >= 0.0) {
-        return Err(Error::Usage(format!(
-            "--defensive must be finite and >= 0, got {}",
-            mx.defensive
-        )));
-    }
-    let global_columns = mx.global_columns.unwrap_or((mx.columns / 3).max(1));
-    if global_columns > mx.columns {
-        return Err(Error::Usage(format!(
-            "--global-columns ({global_columns}) must not exceed --columns ({})",
-            mx.columns
-        )));
-    }
-    let ic = &a.ic;
-    for (name, v) in [
-        ("--records", ic.records),
-        ("--samples", ic.samples),
-        ("--ic-neighbours", ic.ic_neighbours),
-    ] {
-        if !(1..=MAX_MATRIX_DIM).contains(&v) {
-            return Err(Error::Usage(format!(
-                "{name} must be in 1..={MAX_MATRIX_DIM}, got {v}"
-            )));
-        }
-    }
-    if ic.sample_by_power && method != SolverKind::ImportanceCaching {
-        return Err(Error::Usage(
-            "--sample-by-power needs --method importance-caching".into(),
-        ));
     }
     let spot = match a.spot_error {
         None => None,
@@ -325,50 +241,12 @@ fn run_render(a: &RenderArgs) -> Result<()> {
             )))
         }
     };
-    let settings = SolverSettings {
-        spot,
-        importance_caching: IcSettings {
-            records: ic.records,
-            samples: ic.samples,
-            neighbours: ic.ic_neighbours,
-            sample_by_power: ic.sample_by_power,
-            ..Default::default()
-        },
-        lightcuts: LightcutsSettings {
-            error: lc.error,
-            max_cut: lc.max_cut.unwrap_or(LightcutsSettings::default().max_cut),
-            tile: lc.cut_tile,
-            reconstruct: lc.reconstruct.then_some(ReconstructSettings {
-                spacing: lc.recon_spacing,
-                min_block: lc.recon_min_block,
-                reach: lc.recon_reach,
-            }),
-        },
-        mdlc: MdlcSettings {
-            error: lc.error,
-            max_cut: lc.max_cut.unwrap_or(MdlcSettings::default().max_cut),
-            ..Default::default()
-        },
-        mrcs: MrcsSettings {
-            rows: mx.rows,
-            columns: mx.columns,
-            ..Default::default()
-        },
-        lightslice: LightSliceSettings {
-            slices: mx.slices,
-            neighbours: mx.neighbours,
-            global_columns,
-            columns: mx.columns,
-            defensive: mx.defensive,
-            ..Default::default()
-        },
-    };
     let tile = a
         .tile
         .as_deref()
         .map(|t| manylight::tile::parse_tile(t, scene.camera.height))
         .transpose()?;
-    if tile.is_some() && (lc.cut_image.is_some() || lc.bound_image.is_some()) {
+    if tile.is_some() && (a.cut_image.is_some() || a.bound_image.is_some()) {
         return Err(Error::Usage(
             "--cut-image and --bound-image cannot be combined with --tile".into(),
         ));
@@ -376,8 +254,8 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let region = tile
         .map(|(k, n)| manylight::tile::partition(scene.camera.width, scene.camera.height, k, n));
     let cfg = RenderConfig {
-        method,
         settings,
+        spot,
         backend,
         spp,
         load_vpls: a.load_vpls.clone(),
@@ -396,8 +274,8 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     files.declare(&a.out, Kind::Exr)?;
     for (p, kind) in [
         (png_path.as_ref(), Kind::Png),
-        (lc.cut_image.as_ref(), Kind::Png),
-        (lc.bound_image.as_ref(), Kind::Exr),
+        (a.cut_image.as_ref(), Kind::Png),
+        (a.bound_image.as_ref(), Kind::Exr),
         (a.save_vpls.as_ref(), Kind::Vpl),
         (stats_file(&a.stats), Kind::Json),
     ] {
@@ -446,8 +324,9 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let mut meta = meta;
     use manylight::tile::keys;
     let config = manylight::tile::Fnv::default()
-        .str(method.name())
-        .str(&format!("{:?}", cfg.settings))
+        .str(method.name)
+        .str(&cfg.settings.to_json().to_string())
+        .str(&format!("{:?}", cfg.spot_mode()))
         .str(&spp.to_string())
         .str(out.backend)
         .hex();
@@ -476,16 +355,13 @@ fn run_render(a: &RenderArgs) -> Result<()> {
         let (w, h) = (out.film.width, out.film.height);
         match *name {
             "cut_size" => {
-                if let Some(p) = &lc.cut_image {
-                    let scale = match method {
-                        SolverKind::Mdlc => cfg.settings.mdlc.max_cut,
-                        _ => cfg.settings.lightcuts.max_cut,
-                    };
-                    film::stage_scalar_png(&mut files, p, w, h, values, scale as f32)?;
+                if let Some(p) = &a.cut_image {
+                    let scale = images.iter().find(|(n, _)| n == name).map_or(1.0, |i| i.1);
+                    film::stage_scalar_png(&mut files, p, w, h, values, scale)?;
                 }
             }
             "error_bound" => {
-                if let Some(p) = &lc.bound_image {
+                if let Some(p) = &a.bound_image {
                     let f = film::Film::from_pixels(
                         w,
                         h,
@@ -504,7 +380,9 @@ fn run_render(a: &RenderArgs) -> Result<()> {
     let mut stats_text = None;
     if a.stats.is_some() {
         let mut stats = json!({
-            "method": method.name(),
+            "method": method.name,
+            "settings": cfg.settings.to_json(),
+            "spot": cfg.spot_mode(),
             "backend": out.backend,
             "scene": a.scene.display().to_string(),
             "width": out.film.width,
@@ -717,20 +595,15 @@ fn run_exact(image: &Path, reference: &Path) -> Result<()> {
 }
 
 /// `lightcuts=0.01,0.02` → (method, values).
-fn parse_values(text: &str) -> Result<(SolverKind, Vec<f64>)> {
-    use clap::ValueEnum;
+fn parse_values(text: &str) -> Result<(&'static Method, Vec<f64>)> {
     let bad = |why: String| Error::Usage(format!("--values {text}: {why}"));
     let (name, list) = text
         .split_once('=')
         .ok_or_else(|| bad("expected METHOD=V,V,...".into()))?;
-    let method = SolverKind::from_str(name.trim(), true).map_err(|_| {
-        let known: Vec<&str> = SolverKind::value_variants()
-            .iter()
-            .map(|k| k.name())
-            .collect();
+    let method = manylight::solver::method(name.trim()).ok_or_else(|| {
         bad(format!(
             "unknown method `{name}` (known: {})",
-            known.join(", ")
+            manylight::solver::TABLE.names().join(", ")
         ))
     })?;
     let values = list
@@ -751,9 +624,13 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     if a.repeat == 0 {
         return Err(Error::Usage("--repeat must be at least 1".into()));
     }
-    if a.max_cut == 0 {
-        return Err(Error::Usage("--max-cut must be at least 1".into()));
-    }
+    a.method_flags.check(&a.methods).map_err(Error::Usage)?;
+    let settings = a
+        .methods
+        .iter()
+        .map(|&m| a.method_flags.own_settings(m))
+        .collect::<std::result::Result<Vec<_>, String>>()
+        .map_err(Error::Usage)?;
     let values = a
         .values
         .iter()
@@ -791,23 +668,15 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
             )?;
         }
     }
-    let settings = SolverSettings {
-        lightcuts: LightcutsSettings {
-            max_cut: a.max_cut,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
     // The costliest method's render, plus the reference and one run's image held beside it.
-    let mut e = a
-        .methods
+    let mut e = settings
         .iter()
-        .map(|&method| {
+        .map(|s| {
             render::memory_estimate(
                 &scene,
                 &RenderConfig {
-                    method,
-                    settings,
+                    settings: s.clone(),
+                    spot: None,
                     backend: BackendKind::Bvh,
                     spp,
                     load_vpls: a.load_vpls.clone(),
@@ -856,7 +725,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         gather: &gather,
         lights: &lights,
         vis: vis.as_ref(),
-        settings,
+        settings: &settings,
     };
     let len = manylight::sweep::progress_len(w * h, &runs, reference.is_some(), a.repeat);
     let pb = progress_bar(len, a.quiet);
@@ -902,7 +771,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         .methods
         .iter()
         .map(|&m| manylight::plot::Series {
-            label: match manylight::sweep::knob(m) {
+            label: match &m.knob {
                 Some(k) => format!("{m} (over {})", k.name),
                 None => m.to_string(),
             },
@@ -950,7 +819,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         for r in &out.results {
             outln!(
                 "{:<10} {:<13} {:>9} {:>10.3} {:>13} {:>9.3}% {:>9.3}% {:>8.5} {:>6}",
-                r.method.name(),
+                r.method.name,
                 r.parameter_name,
                 r.value_text(),
                 r.time_s,

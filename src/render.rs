@@ -7,7 +7,8 @@ use crate::gather::{self, GatherBuffer};
 use crate::light::{self, GenerateStats, LightSet};
 use crate::memory;
 use crate::scene::Scene;
-use crate::solver::{self, Frame, SolverKind, SolverSettings, SolverStats};
+use crate::solver::cut::spot::SpotMode;
+use crate::solver::{Frame, Settings, SolverStats};
 use crate::visibility::{self, BackendKind, Visibility};
 use indicatif::ProgressBar;
 use std::path::PathBuf;
@@ -16,8 +17,11 @@ use std::time::Instant;
 /// What to render and how.
 #[derive(Clone, Debug)]
 pub struct RenderConfig {
-    pub method: SolverKind,
-    pub settings: SolverSettings,
+    /// The method and its settings.
+    pub settings: Box<dyn Settings>,
+    /// How the spot lights' direct light is summed; `None` = the method's default
+    /// ([`Settings::default_spot`]).
+    pub spot: Option<SpotMode>,
     pub backend: BackendKind,
     pub spp: usize,
     /// Use these VPLs instead of generating them.
@@ -26,6 +30,13 @@ pub struct RenderConfig {
     pub load_prep: Option<PathBuf>,
     /// Render only this region (`--tile`); the film is then the region's size.
     pub region: Option<crate::tile::Region>,
+}
+
+impl RenderConfig {
+    /// The spot stage: `spot`, else the method's default.
+    pub fn spot_mode(&self) -> SpotMode {
+        self.spot.unwrap_or_else(|| self.settings.default_spot())
+    }
 }
 
 /// Wall-clock seconds of each stage.
@@ -154,8 +165,8 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
         &gather,
         &lights,
         vis.as_ref(),
-        cfg.method,
-        &cfg.settings,
+        cfg.settings.as_ref(),
+        cfg.spot_mode(),
         cfg.region,
         trees.as_ref(),
         progress,
@@ -198,14 +209,8 @@ pub fn vpl_target(scene: &Scene) -> u64 {
 
 /// Estimates a render of `pixels × spp` gather points and `vpls` lights with `method`.
 /// The largest VPL kind is assumed for every light; per-solver structures come from
-/// [`crate::solver::SolverKind::memory_estimate`].
-fn render_estimate(
-    pixels: u64,
-    spp: u64,
-    vpls: u64,
-    method: SolverKind,
-    settings: &SolverSettings,
-) -> memory::Estimate {
+/// [`Settings::memory`].
+fn render_estimate(pixels: u64, spp: u64, vpls: u64, settings: &dyn Settings) -> memory::Estimate {
     let points = pixels.saturating_mul(spp);
     let mut e = memory::Estimate::default();
     e.add("VPLs", memory::bytes::<crate::light::OrientedVpl>(vpls));
@@ -215,7 +220,7 @@ fn render_estimate(
     );
     // Film, per-pixel statistics images and the written copy.
     e.add("images", memory::images_bytes(pixels));
-    for (name, b) in method.memory_estimate(vpls, points, settings) {
+    for (name, b) in settings.memory(vpls, points) {
         e.add(name, b);
     }
     e
@@ -239,8 +244,7 @@ pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Esti
         pixels,
         cfg.spp as u64 * per_sample,
         vpls,
-        cfg.method,
-        &cfg.settings,
+        cfg.settings.as_ref(),
     ));
     // A loaded file is read whole before it is decoded.
     if let Some(p) = cfg.load_vpls.as_ref().or(cfg.load_prep.as_ref()) {
@@ -255,18 +259,19 @@ pub fn check_memory(scene: &Scene, cfg: &RenderConfig) -> Result<()> {
     crate::memory::check_for(&memory_estimate(scene, cfg), "this render", &scene.path)
 }
 
-/// Runs one solver over prepared inputs; returns the film, its stats and the seconds taken.
+/// Runs one solver over prepared inputs, the spot lights summed the method's default
+/// way; returns the film, its stats and the seconds taken.
 pub fn solve(
     scene: &Scene,
     gather: &GatherBuffer,
     lights: &LightSet,
     vis: &dyn Visibility,
-    method: SolverKind,
-    settings: &SolverSettings,
+    settings: &dyn Settings,
     progress: &ProgressBar,
 ) -> (Film, SolverStats, f64) {
+    let spot = settings.default_spot();
     solve_region(
-        scene, gather, lights, vis, method, settings, None, None, progress,
+        scene, gather, lights, vis, settings, spot, None, None, progress,
     )
 }
 
@@ -279,14 +284,14 @@ pub fn solve_region(
     gather: &GatherBuffer,
     lights: &LightSet,
     vis: &dyn Visibility,
-    method: SolverKind,
-    settings: &SolverSettings,
+    settings: &dyn Settings,
+    spot: SpotMode,
     region: Option<crate::tile::Region>,
     light_trees: Option<&crate::light::tree::LightTrees>,
     progress: &ProgressBar,
 ) -> (Film, SolverStats, f64) {
     let t = Instant::now();
-    let solver = solver::make(method, settings);
+    let solver = settings.solver();
     let frame = Frame {
         scene,
         gather,
@@ -301,13 +306,10 @@ pub fn solve_region(
     let mut stats = solver.render(&frame, &mut film);
     // Spot lights' direct light: its own stage and setting, not the method's knob.
     let rows = region.map_or(0..gather.height, |r| r.y0..r.y1);
-    let mode = settings
-        .spot
-        .unwrap_or_else(|| solver::default_spot_mode(method));
     let w = gather.width;
     let points = gather.pixel_start[rows.end * w] - gather.pixel_start[rows.start * w];
     let (spot_rays, spot_cut) =
-        crate::solver::cut::spot::add_direct(scene, gather, vis, &mut film, rows, mode);
+        crate::solver::cut::spot::add_direct(scene, gather, vis, &mut film, rows, spot);
     if !scene.spot_lights.is_empty() {
         stats.shadow_rays += spot_rays;
         stats
@@ -333,8 +335,7 @@ mod tests {
             64,
             1,
             1_000_000_000,
-            crate::solver::SolverKind::Lightcuts,
-            &crate::solver::SolverSettings::default(),
+            &crate::solver::lightcuts::LightcutsSettings::default(),
         );
         // 36 B per VPL plus two 64-B tree nodes per VPL.
         assert!(e.total() > 150 << 30, "{e:?}");
@@ -347,8 +348,7 @@ mod tests {
             u64::MAX,
             u64::MAX,
             u64::MAX,
-            crate::solver::SolverKind::Lightcuts,
-            &crate::solver::SolverSettings::default(),
+            &crate::solver::lightcuts::LightcutsSettings::default(),
         );
         assert_eq!(e.total(), u64::MAX);
     }

@@ -8,9 +8,9 @@
 //!
 //! # Knobs
 //!
-//! [`KNOBS`] holds one entry per method: the name of its accuracy knob, the values a sweep
-//! visits by default and how a value is applied. A new solver plugs in with one entry;
-//! a method without an entry is run once with its default settings.
+//! Each method's line of the method table ([`crate::solver::Method::knob`]) names its
+//! accuracy knob, the values a sweep visits by default and how a value is applied; a
+//! method without a knob is run once with its settings.
 //!
 //! Brute force's knob is the fraction of the VPLs it sums ([`subsample`]): a stratified
 //! subset, each kept light scaled up so that the estimate stays unbiased. This puts brute
@@ -23,98 +23,10 @@ use crate::film::{Film, FilmError};
 use crate::gather::GatherBuffer;
 use crate::light::LightSet;
 use crate::scene::Scene;
-use crate::solver::{SolverKind, SolverSettings};
+use crate::solver::{Apply, Method, Settings};
 use crate::visibility::Visibility;
 use indicatif::ProgressBar;
 use std::path::Path;
-
-/// How a knob value changes a run.
-#[derive(Clone, Copy)]
-pub enum Apply {
-    /// Sets a field of the solver settings.
-    Settings(fn(&mut SolverSettings, f64)),
-    /// Renders a stratified fraction of the VPLs ([`subsample`]).
-    LightFraction,
-}
-
-/// A method's accuracy knob.
-#[derive(Clone, Copy)]
-pub struct Knob {
-    pub method: SolverKind,
-    /// Column `parameter_name` of the results, e.g. `error`.
-    pub name: &'static str,
-    /// Values a sweep visits unless told otherwise, from the least to the most accurate
-    /// where that order exists.
-    pub defaults: &'static [f64],
-    pub apply: Apply,
-    /// Whether a value is allowed, and the rule in words for the error message.
-    pub valid: fn(f64) -> bool,
-    pub rule: &'static str,
-}
-
-/// The knob of every method that has one. Add a row per new solver.
-pub const KNOBS: &[Knob] = &[
-    Knob {
-        method: SolverKind::Brute,
-        name: "vpl_fraction",
-        defaults: &[1.0 / 64.0, 1.0 / 16.0, 0.25, 1.0],
-        apply: Apply::LightFraction,
-        valid: |v| v > 0.0 && v <= 1.0,
-        rule: "in (0, 1]",
-    },
-    Knob {
-        method: SolverKind::Lightcuts,
-        name: "error",
-        // Walter et al. 2005 use 2%; the sweep brackets it by 4× both ways.
-        defaults: &[0.1, 0.05, 0.02, 0.01, 0.005],
-        apply: Apply::Settings(|s, v| s.lightcuts.error = v as f32),
-        valid: |v| v.is_finite() && v > 0.0,
-        rule: "finite and > 0",
-    },
-    Knob {
-        method: SolverKind::Mdlc,
-        name: "error",
-        // Walter et al. 2006 keep the 2% threshold of Lightcuts.
-        defaults: &[0.1, 0.05, 0.02, 0.01, 0.005],
-        apply: Apply::Settings(|s, v| s.mdlc.error = v as f32),
-        valid: |v| v.is_finite() && v > 0.0,
-        rule: "finite and > 0",
-    },
-    Knob {
-        method: SolverKind::Mrcs,
-        name: "columns",
-        // Hašan et al. 2007 render 300 rows and 900 columns in most scenes.
-        defaults: &[100.0, 300.0, 900.0, 2700.0],
-        apply: Apply::Settings(|s, v| s.mrcs.columns = v as usize),
-        valid: |v| v >= 1.0 && v.fract() == 0.0,
-        rule: "a whole number >= 1",
-    },
-    Knob {
-        method: SolverKind::Lightslice,
-        name: "columns",
-        defaults: &[100.0, 300.0, 900.0, 2700.0],
-        apply: Apply::Settings(|s, v| {
-            s.lightslice.columns = v as usize;
-            s.lightslice.global_columns = (v as usize / 3).max(1);
-        }),
-        valid: |v| v >= 1.0 && v.fract() == 0.0,
-        rule: "a whole number >= 1",
-    },
-    Knob {
-        method: SolverKind::ImportanceCaching,
-        name: "samples",
-        // VPL samples per gather point; Georgiev et al. 2012 render with tens to hundreds.
-        defaults: &[1.0, 4.0, 16.0, 64.0],
-        apply: Apply::Settings(|s, v| s.importance_caching.samples = v as usize),
-        valid: |v| (1.0..=1048576.0).contains(&v) && v.fract() == 0.0,
-        rule: "a whole number in 1..=1048576",
-    },
-];
-
-/// The knob of `method`, if it has one.
-pub fn knob(method: SolverKind) -> Option<&'static Knob> {
-    KNOBS.iter().find(|k| k.method == method)
-}
 
 /// A stratified subset of about `fraction` of the lights of each kind: every `k`-th light
 /// (`k = round(1/fraction)`), intensity multiplied by `k`. A kind with fewer than `k` lights
@@ -148,20 +60,23 @@ pub fn subsample(lights: &LightSet, fraction: f64) -> LightSet {
 /// One planned run: a method and, where it has a knob, a value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Run {
-    pub method: SolverKind,
+    pub method: &'static Method,
     pub value: Option<f64>,
 }
 
 /// The runs of a sweep over `methods`, each over `values` for it when given, else its
 /// knob's defaults. Errors name the method and the bad value.
-pub fn plan(methods: &[SolverKind], values: &[(SolverKind, Vec<f64>)]) -> Result<Vec<Run>, String> {
+pub fn plan(
+    methods: &[&'static Method],
+    values: &[(&'static Method, Vec<f64>)],
+) -> Result<Vec<Run>, String> {
     let mut runs = Vec::new();
     for &m in methods {
         let given = values
             .iter()
             .find(|(k, _)| *k == m)
             .map(|(_, v)| v.as_slice());
-        match knob(m) {
+        match &m.knob {
             Some(k) => {
                 let vals = given.unwrap_or(k.defaults);
                 for &v in vals {
@@ -187,7 +102,7 @@ pub fn plan(methods: &[SolverKind], values: &[(SolverKind, Vec<f64>)]) -> Result
 /// The measured result of one run.
 #[derive(Clone, Debug)]
 pub struct RunResult {
-    pub method: SolverKind,
+    pub method: &'static Method,
     /// Knob name, or `default` for a method without one.
     pub parameter_name: &'static str,
     pub value: Option<f64>,
@@ -213,7 +128,7 @@ fn value_text(value: Option<f64>) -> String {
 }
 
 /// Where `sweep --images` writes the image of `method` at knob `value`, under `dir`.
-pub fn image_path(dir: &Path, method: SolverKind, value: Option<f64>) -> std::path::PathBuf {
+pub fn image_path(dir: &Path, method: &Method, value: Option<f64>) -> std::path::PathBuf {
     dir.join(format!("{method}_{}.exr", value_text(value)))
 }
 
@@ -261,7 +176,9 @@ pub struct Inputs<'a> {
     pub gather: &'a GatherBuffer,
     pub lights: &'a LightSet,
     pub vis: &'a dyn Visibility,
-    pub settings: SolverSettings,
+    /// Each method's settings before its knob is applied (from its flags); a method not
+    /// here starts from its defaults.
+    pub settings: &'a [Box<dyn Settings>],
 }
 
 /// Renders one run (`repeat` times, median time); returns the first film and the result
@@ -274,13 +191,17 @@ pub fn measure(
     repeat: usize,
     progress: &ProgressBar,
 ) -> Result<(Film, RunResult), metrics::DiffError> {
-    let mut settings = inputs.settings;
-    let k = knob(run.method);
+    let mut settings = inputs
+        .settings
+        .iter()
+        .find(|s| s.method() == run.method)
+        .map_or_else(|| (run.method.defaults)(), |s| s.boxed());
+    let k = run.method.knob.as_ref();
     let subset;
     let mut lights = inputs.lights;
     if let (Some(k), Some(v)) = (k, run.value) {
         match k.apply {
-            Apply::Settings(f) => f(&mut settings, v),
+            Apply::Settings => settings.set_knob(v),
             Apply::LightFraction => {
                 subset = subsample(inputs.lights, v);
                 lights = &subset;
@@ -295,8 +216,7 @@ pub fn measure(
             inputs.gather,
             lights,
             inputs.vis,
-            run.method,
-            &settings,
+            settings.as_ref(),
             progress,
         );
         times.push(secs);
@@ -320,7 +240,7 @@ pub fn measure(
 
 /// The run that renders the reference: brute force over all VPLs.
 pub const REFERENCE_RUN: Run = Run {
-    method: SolverKind::Brute,
+    method: &crate::solver::brute::METHOD,
     value: Some(1.0),
 };
 
@@ -459,7 +379,7 @@ pub fn stage_csv(
 /// the curve does not reach `target` (no extrapolation).
 pub fn time_at_error(
     results: &[RunResult],
-    method: SolverKind,
+    method: &Method,
     metric: Metric,
     target: f64,
 ) -> Option<f64> {
@@ -491,9 +411,11 @@ pub fn time_at_error(
 mod tests {
     use super::*;
     use crate::light::{DirectionalVpl, OrientedVpl};
+    use crate::solver::brute::METHOD as BRUTE;
+    use crate::solver::lightcuts::METHOD as LIGHTCUTS;
     use glam::Vec3;
 
-    fn result(method: SolverKind, t: f64, e: f64) -> RunResult {
+    fn result(method: &'static Method, t: f64, e: f64) -> RunResult {
         let f = Film::new(1, 1);
         let mut m = metrics::diff(&f, &f).unwrap();
         m.mean_rel_error = e;
@@ -538,34 +460,27 @@ mod tests {
 
     #[test]
     fn plan_uses_defaults_and_checks_values() {
-        let p = plan(&[SolverKind::Brute, SolverKind::Lightcuts], &[]).unwrap();
+        let p = plan(&[&BRUTE, &LIGHTCUTS], &[]).unwrap();
         assert_eq!(p.len(), 4 + 5);
-        let p = plan(
-            &[SolverKind::Lightcuts],
-            &[(SolverKind::Lightcuts, vec![0.03])],
-        )
-        .unwrap();
+        let p = plan(&[&LIGHTCUTS], &[(&LIGHTCUTS, vec![0.03])]).unwrap();
         assert_eq!(
             p,
             vec![Run {
-                method: SolverKind::Lightcuts,
+                method: &LIGHTCUTS,
                 value: Some(0.03)
             }]
         );
-        let err = plan(
-            &[SolverKind::Lightcuts],
-            &[(SolverKind::Lightcuts, vec![-1.0])],
-        )
-        .unwrap_err();
+        let err = plan(&[&LIGHTCUTS], &[(&LIGHTCUTS, vec![-1.0])]).unwrap_err();
         assert!(err.contains("error = -1"), "{err}");
-        assert!(plan(&[SolverKind::Brute], &[(SolverKind::Brute, vec![2.0])]).is_err());
+        assert!(plan(&[&BRUTE], &[(&BRUTE, vec![2.0])]).is_err());
     }
 
     #[test]
-    fn knob_table_has_one_row_per_method() {
-        for (i, a) in KNOBS.iter().enumerate() {
-            assert!(KNOBS[i + 1..].iter().all(|b| b.method != a.method));
-            assert!(a.defaults.iter().all(|&v| (a.valid)(v)), "{}", a.method);
+    fn every_knob_accepts_its_defaults() {
+        for m in crate::solver::METHODS {
+            if let Some(k) = &m.knob {
+                assert!(k.defaults.iter().all(|&v| (k.valid)(v)), "{m}");
+            }
         }
     }
 
@@ -573,10 +488,10 @@ mod tests {
     fn pareto_front_by_hand() {
         // (time, error): A (1, 0.1), B (2, 0.05), C (3, 0.08) dominated by B, D (4, 0.01).
         let mut r = vec![
-            result(SolverKind::Lightcuts, 1.0, 0.1),
-            result(SolverKind::Lightcuts, 2.0, 0.05),
-            result(SolverKind::Brute, 3.0, 0.08),
-            result(SolverKind::Brute, 4.0, 0.01),
+            result(&LIGHTCUTS, 1.0, 0.1),
+            result(&LIGHTCUTS, 2.0, 0.05),
+            result(&BRUTE, 3.0, 0.08),
+            result(&BRUTE, 4.0, 0.01),
         ];
         mark_pareto(&mut r, Metric::MeanRelError);
         let flags: Vec<bool> = r.iter().map(|r| r.pareto).collect();
@@ -585,20 +500,17 @@ mod tests {
 
     #[test]
     fn time_at_error_interpolates_log_log() {
-        let r = vec![
-            result(SolverKind::Brute, 1.0, 0.1),
-            result(SolverKind::Brute, 100.0, 0.001),
-        ];
+        let r = vec![result(&BRUTE, 1.0, 0.1), result(&BRUTE, 100.0, 0.001)];
         // Halfway in log error (0.01) is halfway in log time (10).
-        let t = time_at_error(&r, SolverKind::Brute, Metric::MeanRelError, 0.01).unwrap();
+        let t = time_at_error(&r, &BRUTE, Metric::MeanRelError, 0.01).unwrap();
         assert!((t - 10.0).abs() < 1e-9, "{t}");
-        assert!(time_at_error(&r, SolverKind::Brute, Metric::MeanRelError, 0.5).is_none());
-        assert!(time_at_error(&r, SolverKind::Lightcuts, Metric::MeanRelError, 0.01).is_none());
+        assert!(time_at_error(&r, &BRUTE, Metric::MeanRelError, 0.5).is_none());
+        assert!(time_at_error(&r, &LIGHTCUTS, Metric::MeanRelError, 0.01).is_none());
     }
 
     #[test]
     fn csv_has_header_and_one_row_per_run() {
-        let r = vec![result(SolverKind::Lightcuts, 1.5, 0.02)];
+        let r = vec![result(&LIGHTCUTS, 1.5, 0.02)];
         let text = csv(&r);
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 2);

@@ -8,7 +8,6 @@ use manylight::gather;
 use manylight::light;
 use manylight::math::Rgb;
 use manylight::render::solve;
-use manylight::solver::SolverKind;
 use manylight::visibility;
 use std::f32::consts::PI;
 
@@ -36,8 +35,7 @@ fn check_pixels(
             &g,
             &lights,
             vis.as_ref(),
-            SolverKind::Brute,
-            &Default::default(),
+            (BRUTE.defaults)().as_ref(),
             &ProgressBar::hidden(),
         );
         let mut checked = 0;

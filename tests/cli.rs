@@ -474,7 +474,10 @@ fn cli_forms_are_consistent() {
     for h in [
         "Scene (overrides the scene file):",
         "Lightcuts and Multidimensional Lightcuts:",
-        "Matrix methods (mrcs, lightslice):",
+        "Lightcuts:",
+        "MRCS and LightSlice:",
+        "MRCS:",
+        "LightSlice:",
         "Importance caching:",
     ] {
         assert!(headings.contains(&h), "{h} not in {headings:?}");
@@ -575,15 +578,30 @@ fn spot_lights_have_their_own_setting() {
             .run_ok();
         serde_json::from_slice(&res.stdout).expect("stats")
     };
-    render("mrcs.exr", &["--method", "mrcs"]);
-    render("mrcs_e.exr", &["--method", "mrcs", "--error", "0.3"]);
-    manylight()
-        .args(["diff", "--exact", "mrcs.exr", "mrcs_e.exr"])
+    // A method's knob leaves the spot stage alone, and another method's knob is refused.
+    let default = render("lc_d.exr", &["--method", "lightcuts"]);
+    let coarse = render("lc_e.exr", &["--method", "lightcuts", "--error", "0.3"]);
+    let avg = |s: &serde_json::Value| s["spot_avg_cut"].as_f64().expect("spot_avg_cut");
+    assert_eq!(avg(&default), avg(&coarse), "--error changed the spot cut");
+    let res = manylight()
+        .args([
+            "render",
+            "scene.toml",
+            "-q",
+            "-o",
+            "m.exr",
+            "--method",
+            "mrcs",
+        ])
+        .args(["--error", "0.3"])
         .current_dir(&dir)
-        .run_ok();
+        .output()
+        .expect("run");
+    assert_eq!(res.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(err.contains("--error") && err.contains("mrcs"), "{err}");
     let cut = render("lc.exr", &["--method", "lightcuts", "--spot-error", "0.3"]);
     let exact = render("lc0.exr", &["--method", "lightcuts", "--spot-error", "0"]);
-    let avg = |s: &serde_json::Value| s["spot_avg_cut"].as_f64().expect("spot_avg_cut");
     assert_eq!(avg(&exact), 40.0, "every spot at every point");
     assert!(avg(&cut) < 40.0, "a cut: {}", avg(&cut));
     let res = manylight()

@@ -7,6 +7,12 @@ use manylight::scene::{Camera, DirectionalSource, Material, PointLight, Scene, V
 use manylight::visibility::{embree_available, BackendKind};
 use std::path::{Path, PathBuf};
 
+pub use manylight::solver::brute::METHOD as BRUTE;
+pub use manylight::solver::lightcuts::METHOD as LIGHTCUTS;
+pub use manylight::solver::lightslice::METHOD as LIGHTSLICE;
+pub use manylight::solver::mdlc::METHOD as MDLC;
+pub use manylight::solver::mrcs::METHOD as MRCS;
+
 /// The backends this build can test (Embree only when built with it).
 pub fn backends() -> Vec<BackendKind> {
     let mut v = vec![BackendKind::Bvh, BackendKind::Brute];

@@ -12,7 +12,9 @@ use manylight::light::{self, LightSet};
 use manylight::math::Rgb;
 use manylight::render::solve;
 use manylight::scene::Scene;
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::cut::spot::SpotMode;
+use manylight::solver::lightcuts::LightcutsSettings;
+use manylight::solver::{Method, Settings};
 use manylight::visibility;
 use std::f32::consts::PI;
 
@@ -41,7 +43,11 @@ fn sphere(b: &mut SceneBuilder, r: f32, n: usize, m: u32) {
     }
 }
 
-fn render(scene: &Scene, lights: &LightSet, method: SolverKind) -> (Film, gather::GatherBuffer) {
+fn render(
+    scene: &Scene,
+    lights: &LightSet,
+    method: &'static Method,
+) -> (Film, gather::GatherBuffer) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let g = gather::trace(scene, vis.as_ref(), 1, 1);
     let (f, _, _) = solve(
@@ -49,8 +55,7 @@ fn render(scene: &Scene, lights: &LightSet, method: SolverKind) -> (Film, gather
         &g,
         lights,
         vis.as_ref(),
-        method,
-        &SolverSettings::default(),
+        (method.defaults)().as_ref(),
         &ProgressBar::hidden(),
     );
     (f, g)
@@ -72,7 +77,7 @@ fn furnace_sphere_reflects_rho_times_l() {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let lights = light::generate(&scene, vis.as_ref()).0;
     assert_eq!(lights.directional.len(), 16384);
-    for method in [SolverKind::Brute, SolverKind::Lightcuts] {
+    for method in [&BRUTE, &LIGHTCUTS] {
         let (f, g) = render(&scene, &lights, method);
         let (mut worst, mut sum, mut n) = (0.0f32, Rgb::ZERO, 0);
         for (p, px) in f.pixels.iter().enumerate() {
@@ -91,11 +96,7 @@ fn furnace_sphere_reflects_rho_times_l() {
         assert!(n > 100);
         assert!(mean_rel < 0.01, "{method}: mean {mean} vs {}", l * rho);
         // Per pixel: 16384 stratified directions; Lightcuts adds its 2% bound.
-        let tol = if method == SolverKind::Brute {
-            0.02
-        } else {
-            0.05
-        };
+        let tol = if method == &BRUTE { 0.02 } else { 0.05 };
         assert!(worst < tol, "{method}: worst pixel off by {worst}");
     }
 }
@@ -141,8 +142,8 @@ fn one_texel_map_matches_a_directional_light() {
     let vis = visibility::build(fast_backend(), se.geometry()).expect("backend");
     let le = light::generate(&se, vis.as_ref()).0;
     let ld = light::generate(&sd, vis.as_ref()).0;
-    let (fe, ge) = render(&se, &le, SolverKind::Brute);
-    let (fd, _) = render(&sd, &ld, SolverKind::Brute);
+    let (fe, ge) = render(&se, &le, &BRUTE);
+    let (fd, _) = render(&sd, &ld, &BRUTE);
     for p in 0..fe.pixels.len() {
         if ge.pixel_points(p).is_empty() {
             continue;
@@ -385,14 +386,13 @@ fn spot_light_matches_the_closed_form_in_every_solver() {
     let g = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = light::generate(&scene, vis.as_ref()).0;
     let (mut lit, mut dark) = (0, 0);
-    for &method in <SolverKind as clap::ValueEnum>::value_variants() {
+    for &method in manylight::solver::METHODS {
         let (f, _, _) = solve(
             &scene,
             &g,
             &lights,
             vis.as_ref(),
-            method,
-            &SolverSettings::default(),
+            (method.defaults)().as_ref(),
             &ProgressBar::hidden(),
         );
         for (pi, px) in f.pixels.iter().enumerate() {
@@ -409,7 +409,7 @@ fn spot_light_matches_the_closed_form_in_every_solver() {
                 (*px - want).abs().max_element() <= 1e-4 * want.max_element() + 1e-7,
                 "{method} pixel {pi}: {px} vs {want}"
             );
-            if method == SolverKind::Brute {
+            if method == &BRUTE {
                 if want.x > 0.0 {
                     lit += 1
                 } else {
@@ -518,34 +518,43 @@ fn many_spot_lights_are_cut_within_the_error_band() {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let g = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = LightSet::default();
-    let run = |method, error: f32, max_cut: u32| {
-        let mut settings = SolverSettings::default();
-        settings.lightcuts.error = error;
-        settings.lightcuts.max_cut = max_cut;
+    let run = |method: &'static Method, error: f32, max_cut: u32| {
+        let settings = LightcutsSettings {
+            error,
+            max_cut,
+            ..Default::default()
+        };
+        let settings: Box<dyn Settings> = match method.name {
+            "brute" => (method.defaults)(),
+            _ => Box::new(settings),
+        };
         // The spot stage has its own setting; brute force keeps its exact sum.
-        if method != SolverKind::Brute {
-            settings.spot = Some(manylight::solver::cut::spot::SpotMode::Cut { error, max_cut });
-        }
-        let (f, stats, _) = solve(
+        let spot = match method.name {
+            "brute" => SpotMode::Exact,
+            _ => SpotMode::Cut { error, max_cut },
+        };
+        let (f, stats, _) = manylight::render::solve_region(
             &scene,
             &g,
             &lights,
             vis.as_ref(),
-            method,
-            &settings,
+            settings.as_ref(),
+            spot,
+            None,
+            None,
             &ProgressBar::hidden(),
         );
         let cut = stats.extra["spot_avg_cut"].as_f64().expect("spot_avg_cut");
         (f, cut, stats.shadow_rays)
     };
-    let (exact, exact_cut, exact_rays) = run(SolverKind::Brute, 0.02, 1000);
+    let (exact, exact_cut, exact_rays) = run(&BRUTE, 0.02, 1000);
     assert_eq!(exact_cut, n as f64, "brute force sums every spot");
     // Spots whose cones differ vary more inside a cluster than VPLs do, so the error at
     // the default threshold is larger than for VPLs (measured 3.8% here), but it falls
     // with the threshold and the cut stays a small share of the spots.
     let mut last = f64::INFINITY;
     for (error, band) in [(0.1f32, 0.15), (0.02, 0.06), (0.005, 0.02)] {
-        let (f, cut, rays) = run(SolverKind::Lightcuts, error, 1000);
+        let (f, cut, rays) = run(&LIGHTCUTS, error, 1000);
         let err = mean_rel_error(&f, &exact);
         eprintln!(
             "{n} spots, error {error}: cut {cut:.1}, mean rel. error {:.2}%, rays {rays} vs {exact_rays}",
@@ -564,7 +573,7 @@ fn many_spot_lights_are_cut_within_the_error_band() {
         }
         last = err;
     }
-    let (fine, _, _) = run(SolverKind::Lightcuts, 1e-7, n as u32);
+    let (fine, _, _) = run(&LIGHTCUTS, 1e-7, n as u32);
     let fine_err = mean_rel_error(&fine, &exact);
     assert!(fine_err < 1e-4, "error → 0: {fine_err}");
 }

@@ -12,44 +12,42 @@ use manylight::math::Rgb;
 use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::lightcuts::LightcutsSettings;
+use manylight::solver::Method;
 use manylight::visibility;
 
 /// Every solver the library has; a new method joins the suite by being added to the enum.
-fn solvers() -> &'static [SolverKind] {
-    <SolverKind as clap::ValueEnum>::value_variants()
+fn solvers() -> &'static [&'static Method] {
+    manylight::solver::METHODS
 }
 
 /// How far a method's image mean may be from brute force's on the same lights and
 /// backend: brute force is the reference; Lightcuts' per-cluster error bound is 2% of the
 /// estimate, so its mean is well inside 5%; sampling methods get a stated wider band.
-fn energy_tolerance(method: SolverKind) -> f64 {
-    match method {
-        SolverKind::Brute => 1e-6,
+fn energy_tolerance(method: &'static Method) -> f64 {
+    match method.name {
+        "brute" => 1e-6,
         // Multidimensional Lightcuts bounds each pair at 2% of the pixel estimate.
-        SolverKind::Lightcuts | SolverKind::Mdlc => 0.05,
+        "lightcuts" | "mdlc" => 0.05,
         // Unbiased sampling of cluster representatives: the mean is right on average,
         // one render may be off by its sampling error.
-        SolverKind::Mrcs | SolverKind::Lightslice => 0.25,
+        "mrcs" | "lightslice" => 0.25,
         // Unbiased Monte Carlo over the VPLs, 16 samples per gather point.
-        SolverKind::ImportanceCaching => 0.25,
+        "importance-caching" => 0.25,
+        other => panic!("{other}: give the method a tolerance here"),
     }
 }
 
 /// One render of the suite.
 struct Rendered {
     backend: visibility::BackendKind,
-    method: SolverKind,
+    method: &'static Method,
     film: Film,
 }
 
 /// Renders `scene` with `lights` through every solver on every backend; checks that the
 /// images are finite and non-negative.
 fn render_all(scene: &Scene, lights: &LightSet) -> Vec<Rendered> {
-    render_all_with(scene, lights, &SolverSettings::default())
-}
-
-fn render_all_with(scene: &Scene, lights: &LightSet, settings: &SolverSettings) -> Vec<Rendered> {
     let mut out = Vec::new();
     for backend in backends() {
         let vis = visibility::build(backend, scene.geometry()).expect("backend");
@@ -60,8 +58,7 @@ fn render_all_with(scene: &Scene, lights: &LightSet, settings: &SolverSettings) 
                 &g,
                 lights,
                 vis.as_ref(),
-                method,
-                settings,
+                (method.defaults)().as_ref(),
                 &ProgressBar::hidden(),
             );
             assert_eq!(
@@ -81,21 +78,15 @@ fn render_all_with(scene: &Scene, lights: &LightSet, settings: &SolverSettings) 
         }
         // Lightcuts with reconstruction cuts (small blocks, so these small images get
         // both sample cuts and reconstruction cuts), judged as Lightcuts.
-        let mut rs = *settings;
-        rs.lightcuts.reconstruct = Some(ReconstructSettings {
-            spacing: 4,
+        let rs = LightcutsSettings {
+            reconstruct: Some(ReconstructSettings {
+                spacing: 4,
+                ..Default::default()
+            }),
             ..Default::default()
-        });
-        let method = SolverKind::Lightcuts;
-        let (film, _, _) = solve(
-            scene,
-            &g,
-            lights,
-            vis.as_ref(),
-            method,
-            &rs,
-            &ProgressBar::hidden(),
-        );
+        };
+        let method = &LIGHTCUTS;
+        let (film, _, _) = solve(scene, &g, lights, vis.as_ref(), &rs, &ProgressBar::hidden());
         assert_eq!(
             film.count_nonfinite(),
             0,
@@ -120,7 +111,7 @@ fn assert_agree(renders: &[Rendered], floor: f64) {
     for r in renders {
         let reference = renders
             .iter()
-            .find(|b| b.backend == r.backend && b.method == SolverKind::Brute)
+            .find(|b| b.backend == r.backend && b.method == &BRUTE)
             .expect("brute force is in every run");
         let (got, want) = (r.film.mean(), reference.film.mean());
         let tol = energy_tolerance(r.method);
@@ -259,8 +250,7 @@ fn tiny_vpls_summed_do_not_cancel() {
             &g,
             &set,
             vis.as_ref(),
-            method,
-            &SolverSettings::default(),
+            (method.defaults)().as_ref(),
             &ProgressBar::hidden(),
         );
         for (pi, px) in f.pixels.iter().enumerate() {

@@ -8,8 +8,7 @@ use manylight::light::tree::{LightNode, LightTree};
 use manylight::light::{self, LightSet};
 use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
-use manylight::solver::lightcuts::LightcutsSettings;
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::Method;
 use manylight::visibility;
 
 pub(crate) fn check_tree(
@@ -159,25 +158,20 @@ fn light_tree_is_deterministic() {
 fn render(
     scene: &Scene,
     set: &LightSet,
-    method: SolverKind,
+    method: &'static Method,
     error: f32,
 ) -> (manylight::film::Film, manylight::solver::SolverStats) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let g = manylight::gather::trace(scene, vis.as_ref(), 1, 1);
-    let settings = SolverSettings {
-        lightcuts: LightcutsSettings {
-            error,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    // Lightcuts' knob is its error threshold (brute force's does not touch its settings).
+    let mut settings = (method.defaults)();
+    settings.set_knob(f64::from(error));
     let (f, s, _) = solve(
         scene,
         &g,
         set,
         vis.as_ref(),
-        method,
-        &settings,
+        settings.as_ref(),
         &ProgressBar::hidden(),
     );
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
@@ -189,10 +183,10 @@ fn render(
 #[test]
 fn lightcuts_converges_to_brute_force() {
     let (scene, set) = cornell_lights(1_500, 4, 48);
-    let (reference, brute_stats) = render(&scene, &set, SolverKind::Brute, 0.02);
+    let (reference, brute_stats) = render(&scene, &set, &BRUTE, 0.02);
     let mut last = f64::INFINITY;
     for error in [0.02, 0.005, 0.001] {
-        let (img, stats) = render(&scene, &set, SolverKind::Lightcuts, error);
+        let (img, stats) = render(&scene, &set, &LIGHTCUTS, error);
         let m = metrics::diff(&img, &reference).expect("same size");
         eprintln!(
             "error {error}: mean rel {:.5} p99 {:.5} cut {:.1} rays {} (brute {})",

@@ -14,6 +14,7 @@ mod limits;
 mod matrix;
 mod mdlc;
 mod media;
+mod methods;
 mod motion;
 mod mutation;
 mod outputs;

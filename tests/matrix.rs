@@ -13,7 +13,7 @@ use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightslice::{LightSlice, LightSliceSettings};
 use manylight::solver::mrcs::{Mrcs, MrcsSettings};
-use manylight::solver::{Frame, Solver, SolverKind, SolverSettings, SolverStats};
+use manylight::solver::{Frame, Settings, Solver, SolverStats};
 use manylight::visibility::{self, Visibility};
 use std::process::Command;
 
@@ -271,21 +271,24 @@ fn error_falls_with_the_column_budget() {
     let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
     let s = setup(scene);
     let reference = brute(&s);
-    for kind in [SolverKind::Mrcs, SolverKind::Lightslice] {
+    for kind in [&MRCS, &LIGHTSLICE] {
         let mut errors = Vec::new();
         for columns in [20, 200, 1500] {
-            let mut settings = SolverSettings::default();
-            settings.mrcs.columns = columns;
-            settings.lightslice.columns = columns;
-            settings.lightslice.global_columns = columns / 3;
-            settings.lightslice.slices = 64;
+            // The knob sets the columns (and LightSlice's global columns to a third).
+            let mut settings: Box<dyn Settings> = match kind.name {
+                "lightslice" => Box::new(LightSliceSettings {
+                    slices: 64,
+                    ..Default::default()
+                }),
+                _ => (kind.defaults)(),
+            };
+            settings.set_knob(columns as f64);
             let (f, _, _) = solve(
                 &s.scene,
                 &s.gather,
                 &s.lights,
                 s.vis.as_ref(),
-                kind,
-                &settings,
+                settings.as_ref(),
                 &ProgressBar::hidden(),
             );
             let m = metrics::diff(&f, &reference).expect("same size");

@@ -11,7 +11,10 @@ use manylight::gather::{self, GatherBuffer};
 use manylight::light::{self, LightSet};
 use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
-use manylight::solver::{SolverKind, SolverSettings, SolverStats};
+use manylight::solver::brute::BruteForce;
+use manylight::solver::lightcuts::LightcutsSettings;
+use manylight::solver::mdlc::MdlcSettings;
+use manylight::solver::{Settings, SolverStats};
 use manylight::visibility::{self, Visibility};
 
 /// The Cornell box at `w`², with a thin lens (depth of field) and `vpls` VPLs.
@@ -35,10 +38,10 @@ fn run(
     vis: &dyn Visibility,
     g: &GatherBuffer,
     set: &LightSet,
-    method: SolverKind,
-    settings: &SolverSettings,
+    settings: &dyn Settings,
 ) -> (Film, SolverStats) {
-    let (f, s, _) = solve(scene, g, set, vis, method, settings, &ProgressBar::hidden());
+    let method = settings.method();
+    let (f, s, _) = solve(scene, g, set, vis, settings, &ProgressBar::hidden());
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
     assert!(
         f.pixels.iter().all(|p| p.min_element() >= 0.0),
@@ -47,11 +50,12 @@ fn run(
     (f, s)
 }
 
-fn mdlc(error: f32, max_cut: u32) -> SolverSettings {
-    let mut s = SolverSettings::default();
-    s.mdlc.error = error;
-    s.mdlc.max_cut = max_cut;
-    s
+fn mdlc(error: f32, max_cut: u32) -> MdlcSettings {
+    MdlcSettings {
+        error,
+        max_cut,
+        ..Default::default()
+    }
 }
 
 /// As the threshold goes to 0 the image converges to brute force on the same VPLs and
@@ -60,24 +64,10 @@ fn mdlc(error: f32, max_cut: u32) -> SolverSettings {
 fn mdlc_converges_to_brute_force() {
     let (scene, vis, set) = dof_cornell(12, 300);
     let g = gather::trace(&scene, vis.as_ref(), 4, 7);
-    let (reference, _) = run(
-        &scene,
-        vis.as_ref(),
-        &g,
-        &set,
-        SolverKind::Brute,
-        &SolverSettings::default(),
-    );
+    let (reference, _) = run(&scene, vis.as_ref(), &g, &set, (BRUTE.defaults)().as_ref());
     let mut errors = Vec::new();
     for (error, cap) in [(0.02, 4000), (0.002, 100_000), (1e-6, u32::MAX)] {
-        let (img, stats) = run(
-            &scene,
-            vis.as_ref(),
-            &g,
-            &set,
-            SolverKind::Mdlc,
-            &mdlc(error, cap),
-        );
+        let (img, stats) = run(&scene, vis.as_ref(), &g, &set, &mdlc(error, cap));
         let m = metrics::diff(&img, &reference).expect("same size");
         eprintln!(
             "error {error}: mean rel {:.6} max {:.6} cut {} rays {}",
@@ -100,10 +90,10 @@ fn mdlc_converges_to_brute_force() {
 fn mdlc_agrees_with_per_sample_lightcuts_at_fewer_rays() {
     let (scene, vis, set) = dof_cornell(16, 1000);
     let g = gather::trace(&scene, vis.as_ref(), 16, 3);
-    let d = SolverSettings::default();
-    let (brute, _) = run(&scene, vis.as_ref(), &g, &set, SolverKind::Brute, &d);
-    let (lc, lcs) = run(&scene, vis.as_ref(), &g, &set, SolverKind::Lightcuts, &d);
-    let (md, mds) = run(&scene, vis.as_ref(), &g, &set, SolverKind::Mdlc, &d);
+    let (brute, _) = run(&scene, vis.as_ref(), &g, &set, &BruteForce::default());
+    let lc_settings = LightcutsSettings::default();
+    let (lc, lcs) = run(&scene, vis.as_ref(), &g, &set, &lc_settings);
+    let (md, mds) = run(&scene, vis.as_ref(), &g, &set, &MdlcSettings::default());
     let e = |a: &Film, b: &Film| metrics::diff(a, b).expect("size").mean_rel_error;
     let (e_lc, e_md, e_both) = (e(&lc, &brute), e(&md, &brute), e(&md, &lc));
     eprintln!(
@@ -132,9 +122,11 @@ fn mdlc_agrees_with_per_sample_lightcuts_at_fewer_rays() {
     assert!(x("avg_pairs_evaluated") >= x("avg_cut_size"));
     assert_eq!(x("max_cut_size_hit"), 0.0);
     // Drawing gather representatives per light (the default) lowers the error.
-    let mut plain = d;
-    plain.mdlc.pair_representatives = false;
-    let (mp, _) = run(&scene, vis.as_ref(), &g, &set, SolverKind::Mdlc, &plain);
+    let plain = MdlcSettings {
+        pair_representatives: false,
+        ..Default::default()
+    };
+    let (mp, _) = run(&scene, vis.as_ref(), &g, &set, &plain);
     eprintln!(
         "one representative per gather cluster: {:.4}",
         e(&mp, &brute)

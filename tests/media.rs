@@ -14,18 +14,9 @@ use manylight::light;
 use manylight::math::{luminance, Rgb};
 use manylight::render::solve;
 use manylight::scene::{Medium, Overrides, Scene};
-use manylight::solver::SolverKind;
+use manylight::solver::Method;
 use manylight::visibility;
 use std::f64::consts::PI;
-
-const ALL: [SolverKind; 6] = [
-    SolverKind::Brute,
-    SolverKind::Lightcuts,
-    SolverKind::Mdlc,
-    SolverKind::Mrcs,
-    SolverKind::Lightslice,
-    SolverKind::ImportanceCaching,
-];
 
 /// A Lambertian floor `[-10,10]²` at y = 0, albedo `rho`, lit by one point light, seen
 /// from above; the medium fills all of space.
@@ -71,7 +62,7 @@ fn quadrature(o: DVec3, d: DVec3, light: DVec3, i: f64, rho: f64, sa: f64, ss: f
 /// Renders `scene` with `kind` on `backend`, returning the film and the gather buffer.
 fn render(
     scene: &Scene,
-    kind: SolverKind,
+    kind: &'static Method,
     backend: visibility::BackendKind,
 ) -> (manylight::film::Film, gather::GatherBuffer) {
     let vis = visibility::build(backend, scene.geometry()).expect("backend");
@@ -82,8 +73,7 @@ fn render(
         &g,
         &lights,
         vis.as_ref(),
-        kind,
-        &Default::default(),
+        (kind.defaults)().as_ref(),
         &ProgressBar::hidden(),
     );
     (film, g)
@@ -103,9 +93,14 @@ fn in_scattering_matches_quadrature() {
     let mut worst = 0.0f64;
     let mut runs = backends()
         .into_iter()
-        .map(|b| (SolverKind::Brute, b))
+        .map(|b| (&BRUTE, b))
         .collect::<Vec<_>>();
-    runs.extend(ALL[1..].iter().map(|&k| (k, fast_backend())));
+    runs.extend(
+        manylight::solver::METHODS
+            .iter()
+            .filter(|k| k.name != "brute")
+            .map(|&k| (k, fast_backend())),
+    );
     for (kind, backend) in runs {
         let (film, g) = render(&scene, kind, backend);
         assert_eq!(g.volume_points(), 256 * g.pixels(), "{kind}/{backend}");
@@ -143,7 +138,7 @@ fn absorbing_medium_attenuates_by_transmittance() {
     let scene = lit_floor(rho, light_pos, i, Medium::new(sa, 0.0, None, 4));
     let cam = &scene.camera;
     for backend in backends() {
-        let (film, g) = render(&scene, SolverKind::Brute, backend);
+        let (film, g) = render(&scene, &BRUTE, backend);
         assert_eq!(g.volume_points(), 0);
         for p in 0..g.pixels() {
             let (x, y) = (p % cam.width, p / cam.width);
@@ -292,22 +287,24 @@ fn fog_box_lightcuts_against_brute_force() {
     assert_eq!(lights.omni.len(), stats.medium);
     let g = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
     assert!(g.volume_points() > 3 * g.pixels(), "{}", g.volume_points());
-    let run = |kind| {
+    let run = |kind: &'static Method| {
         solve(
             &scene,
             &g,
             &lights,
             vis.as_ref(),
-            kind,
-            &Default::default(),
+            (kind.defaults)().as_ref(),
             &ProgressBar::hidden(),
         )
     };
-    let (reference, bs, bt) = run(SolverKind::Brute);
+    let (reference, bs, bt) = run(&BRUTE);
     let ref_mean = luminance(reference.mean().as_vec3());
     assert!(ref_mean > 0.0 && reference.count_nonfinite() == 0);
-    for kind in &ALL[1..] {
-        let (film, st, t) = run(*kind);
+    for &kind in manylight::solver::METHODS
+        .iter()
+        .filter(|k| k.name != "brute")
+    {
+        let (film, st, t) = run(kind);
         assert_eq!(film.count_nonfinite(), 0, "{kind}");
         assert!(film.pixels.iter().all(|p| p.min_element() >= 0.0), "{kind}");
         let m = metrics::diff(&film, &reference).expect("same size");
@@ -319,7 +316,7 @@ fn fog_box_lightcuts_against_brute_force() {
             bs.shadow_rays,
             st.extra.get("avg_cut_size")
         );
-        if matches!(kind, SolverKind::Lightcuts | SolverKind::Mdlc) {
+        if matches!(kind.name, "lightcuts" | "mdlc") {
             assert!(m.mean_rel_error < 0.03, "{kind}: {}", m.mean_rel_error);
         } else {
             assert!(
@@ -347,15 +344,14 @@ fn zero_medium_equals_no_medium() {
     let g_plain = gather::trace(&plain, vis.as_ref(), 1, 1);
     assert_eq!(g_fog.volume_points(), 0);
     assert_eq!(g_fog.points.len(), g_plain.points.len());
-    for kind in [SolverKind::Brute, SolverKind::Lightcuts] {
+    for kind in [&BRUTE, &LIGHTCUTS] {
         let img = |s: &Scene, g: &gather::GatherBuffer| {
             solve(
                 s,
                 g,
                 &l_plain,
                 vis.as_ref(),
-                kind,
-                &Default::default(),
+                (kind.defaults)().as_ref(),
                 &ProgressBar::hidden(),
             )
             .0
@@ -443,8 +439,7 @@ fn fog_is_bit_identical_across_thread_counts() {
             &g,
             &lights,
             vis.as_ref(),
-            SolverKind::Lightcuts,
-            &Default::default(),
+            (LIGHTCUTS.defaults)().as_ref(),
             &ProgressBar::hidden(),
         );
         let pts: Vec<[f32; 4]> = g

@@ -10,7 +10,7 @@ use manylight::math::{domain, keyed_rng, Rgb};
 use manylight::render::{render, RenderConfig, RenderOutput};
 use manylight::scene::motion::{self, RigidMotion};
 use manylight::scene::{Camera, Overrides, Scene};
-use manylight::solver::SolverKind;
+use manylight::solver::Method;
 use manylight::visibility::{brute::BruteVisibility, bvh::BvhVisibility};
 use manylight::visibility::{BackendKind, Geometry, Hit, Ray, TimeSteps, Visibility};
 
@@ -168,10 +168,10 @@ fn backends_agree_on_moving_geometry() {
     }
 }
 
-fn config(method: SolverKind, backend: BackendKind, spp: usize) -> RenderConfig {
+fn config(method: &'static Method, backend: BackendKind, spp: usize) -> RenderConfig {
     RenderConfig {
-        method,
-        settings: Default::default(),
+        settings: (method.defaults)(),
+        spot: None,
         backend,
         spp,
         load_vpls: None,
@@ -240,8 +240,8 @@ fn sliding_occluder_blocks_its_fraction_of_the_shutter() {
         r.at(-r.origin.y / r.dir.y)
     };
     for backend in backends() {
-        let base = run(&open, &config(SolverKind::Brute, backend, spp)).film;
-        let out = run(&moving, &config(SolverKind::Brute, backend, spp));
+        let base = run(&open, &config(&BRUTE, backend, spp)).film;
+        let out = run(&moving, &config(&BRUTE, backend, spp));
         assert_eq!(out.effects, ["antialiasing", "motion_blur"]);
         assert_eq!(out.time_samples, out.gather_points);
         assert!(out.gather_points > w * h * spp / 2);
@@ -301,11 +301,11 @@ fn mean_rel_error(a: &Film, b: &Film) -> f64 {
 #[test]
 fn lightcuts_matches_brute_force_under_motion_blur() {
     let (size, spp, vpls) = (16, 16, 1000);
-    for method in [SolverKind::Lightcuts, SolverKind::Mdlc] {
+    for method in [&LIGHTCUTS, &MDLC] {
         let mut errs = Vec::new();
         for name in ["cornell_mcguire", "cornell_motion"] {
             let scene = cornell(name, size, vpls);
-            let b = run(&scene, &config(SolverKind::Brute, fast_backend(), spp));
+            let b = run(&scene, &config(&BRUTE, fast_backend(), spp));
             let l = run(&scene, &config(method, fast_backend(), spp));
             let e = mean_rel_error(&l.film, &b.film);
             eprintln!(
@@ -331,7 +331,7 @@ fn lightcuts_matches_brute_force_under_motion_blur() {
 fn motion_blur_averages_the_open_and_close_images() {
     let (size, spp) = (16, 16);
     let scene = cornell("cornell_motion", size, 400);
-    let cfg = config(SolverKind::Brute, fast_backend(), spp);
+    let cfg = config(&BRUTE, fast_backend(), spp);
     let blurred = run(&scene, &cfg).film;
     // The same box frozen at shutter open and at close (all time steps = one of the ends).
     let freeze = |k: usize| {

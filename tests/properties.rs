@@ -16,9 +16,10 @@ use manylight::math::Aabb;
 use manylight::math::Rgb;
 use manylight::render::solve;
 use manylight::scene::{Bsdf, Medium};
+use manylight::solver::brute::BruteForce;
 use manylight::solver::cut::bounds::{directional_cluster_bound, point_cluster_bound, BoundCtx};
 use manylight::solver::lightcuts::LightcutsSettings;
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::Settings;
 use manylight::visibility;
 use proptest::prelude::*;
 
@@ -235,15 +236,11 @@ proptest! {
         let set = LightSet { oriented: lights, ..Default::default() };
         let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
         let g = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
-        let render = |method, error| {
-            let settings = SolverSettings {
-                lightcuts: LightcutsSettings { error, max_cut: 1 << 20, ..Default::default() },
-                ..Default::default()
-            };
-            solve(&scene, &g, &set, vis.as_ref(), method, &settings, &ProgressBar::hidden()).0
+        let render = |settings: &dyn Settings| {
+            solve(&scene, &g, &set, vis.as_ref(), settings, &ProgressBar::hidden()).0
         };
-        let reference = render(SolverKind::Brute, 0.02);
-        let exact = render(SolverKind::Lightcuts, 0.0);
+        let reference = render(&BruteForce::default());
+        let exact = render(&LightcutsSettings { error: 0.0, max_cut: 1 << 20, ..Default::default() });
         let m = metrics::diff(&exact, &reference).expect("same size");
         prop_assert!(m.max_rel_error < 1e-4, "threshold 0: max rel error {}", m.max_rel_error);
         prop_assert_eq!(exact.count_nonfinite(), 0);

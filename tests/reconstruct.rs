@@ -12,7 +12,8 @@ use manylight::light::LightSet;
 use manylight::render::{self, solve_region};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
-use manylight::solver::{SolverKind, SolverSettings, SolverStats};
+use manylight::solver::lightcuts::LightcutsSettings;
+use manylight::solver::{Settings, SolverStats};
 use manylight::tile::{partition, Region};
 use manylight::visibility::Visibility;
 
@@ -42,25 +43,22 @@ fn setup(w: usize, vpls: usize, spp: usize) -> Setup {
     }
 }
 
-fn recon_settings(r: Option<ReconstructSettings>) -> SolverSettings {
-    let mut s = SolverSettings::default();
-    s.lightcuts.reconstruct = r;
-    s
+fn recon_settings(r: Option<ReconstructSettings>) -> LightcutsSettings {
+    LightcutsSettings {
+        reconstruct: r,
+        ..Default::default()
+    }
 }
 
-fn run(
-    s: &Setup,
-    method: SolverKind,
-    settings: &SolverSettings,
-    region: Option<Region>,
-) -> (Film, SolverStats) {
+fn run(s: &Setup, settings: &dyn Settings, region: Option<Region>) -> (Film, SolverStats) {
+    let method = settings.method();
     let (f, st, _) = solve_region(
         &s.scene,
         &s.gather,
         &s.lights,
         s.vis.as_ref(),
-        method,
         settings,
+        settings.default_spot(),
         region,
         None,
         &ProgressBar::hidden(),
@@ -85,11 +83,10 @@ fn bits(f: &Film) -> Vec<[u32; 3]> {
 #[test]
 fn reconstruction_is_close_to_full_cuts_and_brute_force_with_fewer_rays() {
     let s = setup(32, 1_500, 16);
-    let (brute, brute_stats) = run(&s, SolverKind::Brute, &recon_settings(None), None);
-    let (full, full_stats) = run(&s, SolverKind::Lightcuts, &recon_settings(None), None);
+    let (brute, brute_stats) = run(&s, &manylight::solver::brute::BruteForce::default(), None);
+    let (full, full_stats) = run(&s, &recon_settings(None), None);
     let (rec, rec_stats) = run(
         &s,
-        SolverKind::Lightcuts,
         &recon_settings(Some(ReconstructSettings::default())),
         None,
     );
@@ -149,19 +146,19 @@ fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
         ..Default::default()
     }));
     let one_bits = crate::common::same_on_one_and_two_threads("reconstruction", || {
-        bits(&run(&s, SolverKind::Lightcuts, &settings, None).0)
+        bits(&run(&s, &settings, None).0)
     });
-    let one = run(&s, SolverKind::Lightcuts, &settings, None).0;
+    let one = run(&s, &settings, None).0;
     assert_eq!(bits(&one), one_bits);
     assert!(one.mean().length() > 0.0, "black image");
-    settings.lightcuts.tile = 5;
-    let small = run(&s, SolverKind::Lightcuts, &settings, None).0;
+    settings.tile = 5;
+    let small = run(&s, &settings, None).0;
     assert_eq!(bits(&one), bits(&small), "default tile vs 5");
     for n in [3, 4] {
         let mut merged = Film::new(one.width, one.height);
         for k in 0..n {
             let r = partition(one.width, one.height, k, n);
-            let part = run(&s, SolverKind::Lightcuts, &settings, Some(r)).0;
+            let part = run(&s, &settings, Some(r)).0;
             for y in 0..r.height() {
                 let dst = (r.y0 + y) * one.width;
                 merged.pixels[dst..dst + one.width]
@@ -267,13 +264,13 @@ fn reconstruct_flags_and_stats() {
 #[test]
 fn reconstruction_does_not_interpolate_across_the_slot_above_the_light_panel() {
     let s = setup(64, 2_000, 1);
-    let (full, _) = run(&s, SolverKind::Lightcuts, &recon_settings(None), None);
+    let (full, _) = run(&s, &recon_settings(None), None);
     for (reach, max) in [(4.0, 0.2), (8.0, 1.0)] {
         let settings = recon_settings(Some(ReconstructSettings {
             reach,
             ..Default::default()
         }));
-        let (rec, _) = run(&s, SolverKind::Lightcuts, &settings, None);
+        let (rec, _) = run(&s, &settings, None);
         let d = metrics::diff(&rec, &full).expect("same size");
         eprintln!(
             "reach {reach}: mean {:.4} p99 {:.4} max {:.3} at {:?}",
@@ -344,9 +341,9 @@ fn reconstruction_traces_bright_lights_whose_shadows_fall_between_samples() {
         lights,
         gather,
     };
-    let (full, _) = run(&s, SolverKind::Lightcuts, &recon_settings(None), None);
+    let (full, _) = run(&s, &recon_settings(None), None);
     let settings = recon_settings(Some(ReconstructSettings::default()));
-    let (rec, _) = run(&s, SolverKind::Lightcuts, &settings, None);
+    let (rec, _) = run(&s, &settings, None);
     let d = metrics::diff(&rec, &full).expect("same size");
     eprintln!(
         "blinds: mean {:.4} p99 {:.4} max {:.3} at {:?}; full mean {:?}",

@@ -7,7 +7,6 @@ use indicatif::ProgressBar;
 use manylight::film::{self, metrics};
 use manylight::render::{render, RenderConfig};
 use manylight::scene::{Overrides, Scene};
-use manylight::solver::SolverKind;
 
 fn cornell(name: &str, ov: Overrides) -> Scene {
     Scene::load(&repo().join("scenes").join(name).join("scene.toml"), &ov)
@@ -16,8 +15,8 @@ fn cornell(name: &str, ov: Overrides) -> Scene {
 
 fn brute(scene: &Scene, spp: usize) -> manylight::render::RenderOutput {
     let cfg = RenderConfig {
-        method: SolverKind::Brute,
-        settings: Default::default(),
+        settings: (BRUTE.defaults)(),
+        spot: None,
         backend: fast_backend(),
         spp,
         load_vpls: None,
@@ -109,13 +108,12 @@ fn brute_force_agrees_across_backends() {
     for kind in backends() {
         let vis = manylight::render::build_backend(&scene, kind).expect("backend");
         let own = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
-        let settings = Default::default();
+        let settings = manylight::solver::brute::BruteForce::default();
         let (a, _, _) = manylight::render::solve(
             &scene,
             &shared,
             &lights,
             vis.as_ref(),
-            SolverKind::Brute,
             &settings,
             &ProgressBar::hidden(),
         );
@@ -124,7 +122,6 @@ fn brute_force_agrees_across_backends() {
             &own,
             &lights,
             vis.as_ref(),
-            SolverKind::Brute,
             &settings,
             &ProgressBar::hidden(),
         );

@@ -1,29 +1,37 @@
 //! `render --tile K/N` + `merge`: the merged image is bit-identical to a single render for
-//! every solver (iterating `SolverKind::value_variants()`, so later solvers are covered);
+//! every solver (iterating `manylight::solver::METHODS`, so later solvers are covered);
 //! merge refuses parts that do not belong together; `prepare`/`--load-prep` reuse the VPLs
 //! (with the light trees, so Lightcuts' parts use the stored trees) and refuse a
 //! preparation of another scene or a corrupt one.
 
 use crate::cli::{manylight, scratch};
 use crate::common::*;
-use clap::ValueEnum;
 use indicatif::ProgressBar;
 use manylight::film::Film;
 use manylight::gather;
 use manylight::render::{self, solve_region};
 use manylight::scene::{Overrides, Scene};
-use manylight::solver::{SolverKind, SolverSettings};
+use manylight::solver::lightslice::LightSliceSettings;
+use manylight::solver::mrcs::MrcsSettings;
+use manylight::solver::{Method, Settings};
 use manylight::tile::{partition, Region};
 
-fn small_settings() -> SolverSettings {
-    let mut s = SolverSettings::default();
-    s.mrcs.rows = 40;
-    s.mrcs.columns = 120;
-    s.mrcs.block = 97; // blocks that straddle the row bands
-    s.lightslice.slices = 24;
-    s.lightslice.global_columns = 40;
-    s.lightslice.columns = 120;
-    s
+/// The method's settings, smaller for the matrix methods.
+fn small_settings(method: &'static Method) -> Box<dyn Settings> {
+    match method.name {
+        "mrcs" => Box::new(MrcsSettings {
+            rows: 40,
+            columns: 120,
+            block: 97, // blocks that straddle the row bands
+        }),
+        "lightslice" => Box::new(LightSliceSettings {
+            slices: 24,
+            global_columns: 40,
+            columns: 120,
+            ..Default::default()
+        }),
+        _ => (method.defaults)(),
+    }
 }
 
 fn bits(f: &Film) -> Vec<[u32; 3]> {
@@ -53,19 +61,19 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
     });
     let vis = render::build_backend(&scene, fast_backend()).expect("backend");
     let (lights, _) = render::lights_for(&scene, vis.as_ref(), None).expect("lights");
-    let settings = small_settings();
     let pb = ProgressBar::hidden();
     for spp in [1, 4] {
         let g = gather::trace(&scene, vis.as_ref(), spp, scene.vpl.seed);
-        for &method in SolverKind::value_variants() {
+        for &method in manylight::solver::METHODS {
+            let settings = small_settings(method);
             let solve = |region: Option<Region>| {
                 solve_region(
                     &scene,
                     &g,
                     &lights,
                     vis.as_ref(),
-                    method,
-                    &settings,
+                    settings.as_ref(),
+                    settings.default_spot(),
                     region,
                     None,
                     &pb,

@@ -11,7 +11,6 @@ use manylight::light;
 use manylight::math::Rgb;
 use manylight::render::solve;
 use manylight::scene::{Scene, VplDistribution};
-use manylight::solver::{SolverKind, SolverSettings};
 use manylight::visibility;
 
 /// Two rooms: a point light in the right one, the camera looking into the left one, and a
@@ -52,8 +51,7 @@ fn render(scene: &Scene) -> (Film, light::GenerateStats) {
         &g,
         &set,
         vis.as_ref(),
-        SolverKind::Brute,
-        &SolverSettings::default(),
+        (BRUTE.defaults)().as_ref(),
         &ProgressBar::hidden(),
     );
     (f, stats)
@@ -137,8 +135,7 @@ fn clamp_report_matches_the_image() {
             &g,
             &set,
             vis.as_ref(),
-            SolverKind::Brute,
-            &SolverSettings::default(),
+            (BRUTE.defaults)().as_ref(),
             &ProgressBar::hidden(),
         );
         f.mean().x

@@ -12,7 +12,6 @@
 use super::{BenchScene, Options, Table};
 use crate::gather;
 use crate::render;
-use crate::solver::{SolverKind, SolverSettings};
 use crate::sweep::{self, Metric, RunResult};
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
@@ -26,9 +25,9 @@ pub fn brute_time_at(results: &[RunResult], e: f64) -> (Option<f64>, f64, f64) {
     let metric = Metric::MeanRelError;
     let brute: Vec<&RunResult> = results
         .iter()
-        .filter(|r| r.method == SolverKind::Brute)
+        .filter(|r| r.method == &crate::solver::brute::METHOD)
         .collect();
-    let interp = sweep::time_at_error(results, SolverKind::Brute, metric, e);
+    let interp = sweep::time_at_error(results, &crate::solver::brute::METHOD, metric, e);
     // Fastest run at least as accurate, slowest run less accurate.
     let hi = brute
         .iter()
@@ -53,12 +52,12 @@ pub fn section(
     let mut runs: Vec<sweep::Run> = FRACTIONS
         .iter()
         .map(|&f| sweep::Run {
-            method: SolverKind::Brute,
+            method: &crate::solver::brute::METHOD,
             value: Some(f),
         })
         .collect();
     runs.extend(ERRORS.iter().map(|&e| sweep::Run {
-        method: SolverKind::Lightcuts,
+        method: &crate::solver::lightcuts::METHOD,
         value: Some(e),
     }));
     let mut t = Table::new(&[
@@ -85,7 +84,7 @@ pub fn section(
             gather: &g,
             lights: &lights,
             vis: vis.as_ref(),
-            settings: SolverSettings::default(),
+            settings: &[],
         };
         let out = sweep::execute(
             &inputs,
@@ -103,21 +102,24 @@ pub fn section(
             files.declare(&csv, crate::output::Kind::Csv)?;
             files.declare(&png, crate::output::Kind::Png)?;
             sweep::stage_csv(&mut files, &csv, &out.results)?;
-            let series: Vec<crate::plot::Series> = [SolverKind::Brute, SolverKind::Lightcuts]
-                .iter()
-                .map(|&m| crate::plot::Series {
-                    label: format!(
-                        "{m} (over {})",
-                        sweep::knob(m).map_or("default", |k| k.name)
-                    ),
-                    points: out
-                        .results
-                        .iter()
-                        .filter(|r| r.method == m)
-                        .map(|r| (r.time_s, r.metrics.mean_rel_error, r.pareto, r.value_text()))
-                        .collect(),
-                })
-                .collect();
+            let series: Vec<crate::plot::Series> = [
+                &crate::solver::brute::METHOD,
+                &crate::solver::lightcuts::METHOD,
+            ]
+            .iter()
+            .map(|&m| crate::plot::Series {
+                label: format!(
+                    "{m} (over {})",
+                    m.knob.as_ref().map_or("default", |k| k.name)
+                ),
+                points: out
+                    .results
+                    .iter()
+                    .filter(|r| r.method == m)
+                    .map(|r| (r.time_s, r.metrics.mean_rel_error, r.pareto, r.value_text()))
+                    .collect(),
+            })
+            .collect();
             let title = format!(
                 "{}: {}x{}, {} VPLs, {}, {} threads",
                 s.name,
@@ -139,12 +141,12 @@ pub fn section(
         let exact = out
             .results
             .iter()
-            .find(|r| r.method == SolverKind::Brute && r.value == Some(1.0))
+            .find(|r| r.method == &crate::solver::brute::METHOD && r.value == Some(1.0))
             .map_or(f64::NAN, |r| r.time_s);
         for r in out
             .results
             .iter()
-            .filter(|r| r.method == SolverKind::Lightcuts)
+            .filter(|r| r.method == &crate::solver::lightcuts::METHOD)
         {
             let e = r.metrics.mean_rel_error;
             let (interp, lo, hi) = brute_time_at(&out.results, e);
@@ -171,7 +173,7 @@ pub fn section(
         let curve: Vec<String> = out
             .results
             .iter()
-            .filter(|r| r.method == SolverKind::Brute)
+            .filter(|r| r.method == &crate::solver::brute::METHOD)
             .map(|r| {
                 format!(
                     "{} → {:.2}% in {:.3} s",
@@ -209,7 +211,7 @@ mod tests {
     use super::*;
     use crate::film::{metrics, Film};
 
-    fn r(method: SolverKind, t: f64, e: f64) -> RunResult {
+    fn r(method: &'static crate::solver::Method, t: f64, e: f64) -> RunResult {
         let f = Film::new(1, 1);
         let mut m = metrics::diff(&f, &f).unwrap();
         m.mean_rel_error = e;
@@ -229,10 +231,10 @@ mod tests {
     #[test]
     fn bracket_and_interpolation_by_hand() {
         let res = vec![
-            r(SolverKind::Brute, 1.0, 0.2),
-            r(SolverKind::Brute, 4.0, 0.05),
-            r(SolverKind::Brute, 8.0, 0.0),
-            r(SolverKind::Lightcuts, 0.5, 0.01),
+            r(&crate::solver::brute::METHOD, 1.0, 0.2),
+            r(&crate::solver::brute::METHOD, 4.0, 0.05),
+            r(&crate::solver::brute::METHOD, 8.0, 0.0),
+            r(&crate::solver::lightcuts::METHOD, 0.5, 0.01),
         ];
         // 0.01 lies between 0.05 (4 s) and the zero-error reference (8 s).
         assert_eq!(brute_time_at(&res, 0.01), (None, 4.0, 8.0));

@@ -13,7 +13,7 @@ use crate::film::{metrics, Film};
 use crate::gather;
 use crate::light;
 use crate::render::solve;
-use crate::solver::{SolverKind, SolverSettings, SolverStats};
+use crate::solver::SolverStats;
 use crate::visibility::{self, BackendKind};
 use indicatif::ProgressBar;
 
@@ -60,7 +60,6 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
             let mut scene = s.scene.clone();
             scene.vpl.count = n;
             let (lights, _) = light::generate(&scene, vis.as_ref());
-            let settings = SolverSettings::default();
             let lc: Vec<_> = (0..reps)
                 .map(|_| {
                     solve(
@@ -68,8 +67,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                         &g,
                         &lights,
                         vis.as_ref(),
-                        SolverKind::Lightcuts,
-                        &settings,
+                        (crate::solver::lightcuts::METHOD.defaults)().as_ref(),
                         &pb,
                     )
                 })
@@ -97,8 +95,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                 &sub,
                 &lights,
                 vis.as_ref(),
-                SolverKind::Brute,
-                &settings,
+                (crate::solver::brute::METHOD.defaults)().as_ref(),
                 &pb,
             );
             let brute_full = bs * npx as f64 / sample.len() as f64;

@@ -5,7 +5,6 @@
 use super::{median, BenchScene, Options, Table};
 use crate::gather;
 use crate::render::{self, solve};
-use crate::solver::{SolverKind, SolverSettings};
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
 
@@ -38,7 +37,10 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
             continue;
         };
         let g = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
-        for method in [SolverKind::Brute, SolverKind::Lightcuts] {
+        for method in [
+            &crate::solver::brute::METHOD,
+            &crate::solver::lightcuts::METHOD,
+        ] {
             let time_with = |threads: usize| {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -53,8 +55,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                                 &g,
                                 &lights,
                                 vis.as_ref(),
-                                method,
-                                &SolverSettings::default(),
+                                (method.defaults)().as_ref(),
                                 &pb,
                             )
                         })
@@ -77,7 +78,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                 .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
             t.row(&[
                 format!("{} {}×{}", s.name, g.width, g.height),
-                method.name().into(),
+                method.name.into(),
                 format!("{}", lights.len()),
                 format!("{t1:.3}"),
                 format!("{tn:.3}"),

@@ -13,7 +13,7 @@ use crate::gather;
 use crate::light;
 use crate::render::solve;
 use crate::solver::brute::BruteForce;
-use crate::solver::{Frame, SolverKind, SolverSettings};
+use crate::solver::Frame;
 use crate::visibility::{self, BackendKind, Ray, Visibility};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
@@ -95,22 +95,21 @@ pub fn section(scenes: &[BenchScene], opts: &Options) -> String {
             let (mut raw, mut sol, mut lc) = (Vec::new(), Vec::new(), Vec::new());
             let mut solver_rays = 0;
             for _ in 0..reps {
-                let run = |k| {
+                let run = |m: &crate::solver::Method| {
                     solve(
                         &scene,
                         &g,
                         &lights,
                         vis.as_ref(),
-                        k,
-                        &SolverSettings::default(),
+                        (m.defaults)().as_ref(),
                         &pb,
                     )
                 };
-                let (_, st, secs) = run(SolverKind::Brute);
+                let (_, st, secs) = run(&crate::solver::brute::METHOD);
                 solver_rays = st.shadow_rays;
                 sol.push(st.shadow_rays as f64 / secs);
                 raw.push(raw_throughput(vis.as_ref(), &rays, batch));
-                let (_, st, secs) = run(SolverKind::Lightcuts);
+                let (_, st, secs) = run(&crate::solver::lightcuts::METHOD);
                 lc.push(st.shadow_rays as f64 / secs);
             }
             let same = solver_rays as usize == rays.len();

@@ -11,6 +11,7 @@ pub mod lightcuts;
 pub mod lightslice;
 pub mod matrix;
 pub mod mdlc;
+pub mod method;
 pub mod mrcs;
 
 use crate::film::Film;
@@ -19,7 +20,7 @@ use crate::light::LightSet;
 use crate::scene::Scene;
 use crate::visibility::Visibility;
 use indicatif::ProgressBar;
-use std::fmt;
+pub use method::{Apply, Flags, Knob, Method, MethodArgs, MethodParser, Settings, Table};
 
 /// Everything a solver reads during one render.
 pub struct Frame<'a> {
@@ -68,133 +69,29 @@ pub trait Solver: Send + Sync {
     fn render(&self, frame: &Frame<'_>, film: &mut Film) -> SolverStats;
 }
 
-/// The methods the command line knows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum SolverKind {
-    /// Exact sum over all lights, one shadow ray per light and gather point.
-    Brute,
-    /// Lightcuts (Walter et al. 2005): light tree, bounded cluster error, 2% cut.
-    Lightcuts,
-    /// Matrix Row-Column Sampling (Hašan et al. 2007): 300 rows, 900 clustered columns.
-    Mrcs,
-    /// LightSlice (Ou & Pellacini 2011): slices by position and normal, per-slice clusters.
-    Lightslice,
-    /// Importance Caching (Georgiev et al. 2012): cached visibility-aware VPL
-    /// distributions at records, mixed by MIS at every gather point.
-    ImportanceCaching,
-    /// Multidimensional Lightcuts (Walter et al. 2006): per-pixel gather tree × light
-    /// trees, pairs refined to the 2% threshold of the pixel estimate.
-    Mdlc,
-}
+/// Every method, in the order `--help` lists them. Adding a method is a folder and a line
+/// here.
+pub static METHODS: &[&Method] = &[
+    &brute::METHOD,
+    &lightcuts::METHOD,
+    &mrcs::METHOD,
+    &lightslice::METHOD,
+    &importance_cache::METHOD,
+    &mdlc::METHOD,
+];
 
-impl SolverKind {
-    /// Bytes of the method's own structures over `lights` VPLs and `points` gather points
-    /// (checked by [`crate::memory::check`] before a render starts).
-    pub fn memory_estimate(
-        self,
-        lights: u64,
-        points: u64,
-        settings: &SolverSettings,
-    ) -> Vec<(&'static str, u64)> {
-        // The reduced matrices hold one f32 per (row, light).
-        let matrix = |rows: usize| lights.saturating_mul(rows as u64).saturating_mul(4);
-        match self {
-            SolverKind::Brute => Vec::new(),
-            SolverKind::Lightcuts => {
-                vec![("light tree", crate::light::tree::light_tree_bytes(lights))]
-            }
-            SolverKind::Mrcs => vec![("reduced matrix", matrix(settings.mrcs.rows))],
-            SolverKind::Lightslice => vec![("slice rows", matrix(settings.lightslice.slices))],
-            // At most three sparse distributions of 8 bytes per light per record.
-            SolverKind::ImportanceCaching => {
-                let ic = &settings.importance_caching;
-                // Never more records than gather points.
-                let records = if ic.sample_by_power {
-                    0
-                } else {
-                    (ic.records as u64).min(points)
-                };
-                vec![(
-                    "importance records",
-                    records.saturating_mul(lights.saturating_mul(24).saturating_add(32)),
-                )]
-            }
-            SolverKind::Mdlc => vec![
-                ("light tree", crate::light::tree::light_tree_bytes(lights)),
-                (
-                    "gather trees and cuts",
-                    mdlc::scratch_bytes(points, &settings.mdlc),
-                ),
-            ],
-        }
-    }
+/// [`METHODS`] as a [`Table`].
+pub const TABLE: Table = Table(METHODS);
 
-    pub fn name(self) -> &'static str {
-        match self {
-            SolverKind::Brute => "brute",
-            SolverKind::Lightcuts => "lightcuts",
-            SolverKind::Mrcs => "mrcs",
-            SolverKind::Lightslice => "lightslice",
-            SolverKind::ImportanceCaching => "importance-caching",
-            SolverKind::Mdlc => "mdlc",
-        }
-    }
-}
-
-impl fmt::Display for SolverKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Builds the solver for `kind`.
-pub fn make(kind: SolverKind, settings: &SolverSettings) -> Box<dyn Solver> {
-    match kind {
-        SolverKind::Brute => Box::new(brute::BruteForce::default()),
-        SolverKind::Lightcuts => Box::new(lightcuts::Lightcuts {
-            settings: settings.lightcuts,
-        }),
-        SolverKind::Mrcs => Box::new(mrcs::Mrcs {
-            settings: settings.mrcs,
-        }),
-        SolverKind::Lightslice => Box::new(lightslice::LightSlice {
-            settings: settings.lightslice,
-        }),
-        SolverKind::ImportanceCaching => Box::new(importance_cache::ImportanceCaching {
-            settings: settings.importance_caching,
-        }),
-        SolverKind::Mdlc => Box::new(mdlc::Mdlc {
-            settings: settings.mdlc,
-        }),
-    }
-}
-
-/// Per-method settings gathered from the command line.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct SolverSettings {
-    pub lightcuts: lightcuts::LightcutsSettings,
-    pub mrcs: mrcs::MrcsSettings,
-    pub lightslice: lightslice::LightSliceSettings,
-    pub importance_caching: importance_cache::IcSettings,
-    pub mdlc: mdlc::MdlcSettings,
-    /// How the spot lights' direct light is summed, a stage of its own whatever the
-    /// method; `None` = [`default_spot_mode`].
-    pub spot: Option<crate::solver::cut::spot::SpotMode>,
-}
-
-/// The spot stage when `--spot-error` is not given: exact for brute force (the
-/// reference), else [`spot_cut`] at the Lightcuts paper's 2% threshold.
-pub fn default_spot_mode(method: SolverKind) -> crate::solver::cut::spot::SpotMode {
-    match method {
-        SolverKind::Brute => crate::solver::cut::spot::SpotMode::Exact,
-        _ => spot_cut(lightcuts::LightcutsSettings::default().error),
-    }
+/// The method called `name`.
+pub fn method(name: &str) -> Option<&'static Method> {
+    TABLE.get(name)
 }
 
 /// A lightcut over the spot lights at relative `error`, capped at Lightcuts' default cut
 /// size (the paper's 1000 nodes).
-pub fn spot_cut(error: f32) -> crate::solver::cut::spot::SpotMode {
-    crate::solver::cut::spot::SpotMode::Cut {
+pub fn spot_cut(error: f32) -> cut::spot::SpotMode {
+    cut::spot::SpotMode::Cut {
         error,
         max_cut: lightcuts::LightcutsSettings::default().max_cut,
     }

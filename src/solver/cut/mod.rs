@@ -9,3 +9,47 @@ pub mod spot;
 mod trees;
 
 pub(crate) use trees::{frame_trees, magnitude, Target, Trees};
+
+use super::Flags;
+
+/// The flags of the cut methods (Lightcuts and MDLC).
+#[derive(clap::Args, Debug)]
+#[command(next_help_heading = "Lightcuts and Multidimensional Lightcuts")]
+pub struct CutArgs {
+    /// Relative error threshold of a cut (paper: 0.02, from Weber's law).
+    #[arg(long, default_value_t = 0.02)]
+    pub error: f32,
+    /// Maximum cut size: nodes per gather point for lightcuts (paper: 1000), pairs per
+    /// pixel for mdlc (default 4000).
+    #[arg(long)]
+    pub max_cut: Option<u32>,
+}
+
+/// [`CutArgs`] as a flag group.
+pub static CUT_FLAGS: Flags = Flags::of::<CutArgs>();
+
+impl CutArgs {
+    /// `(error, max_cut)`, validated; `default_max_cut` when `--max-cut` is absent.
+    pub fn checked(&self, default_max_cut: u32) -> Result<(f32, u32), String> {
+        if !(self.error.is_finite() && self.error > 0.0) {
+            return Err(format!(
+                "--error must be finite and > 0, got {}",
+                self.error
+            ));
+        }
+        match self.max_cut {
+            Some(0) => Err("--max-cut must be at least 1".into()),
+            m => Ok((self.error, m.unwrap_or(default_max_cut))),
+        }
+    }
+}
+
+/// The cut methods' knob: the relative error threshold, bracketing the papers' 2% by 4×
+/// both ways.
+pub const ERROR_KNOB: super::Knob = super::Knob {
+    name: "error",
+    defaults: &[0.1, 0.05, 0.02, 0.01, 0.005],
+    apply: super::Apply::Settings,
+    valid: |v| v.is_finite() && v > 0.0,
+    rule: "finite and > 0",
+};

@@ -42,7 +42,8 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 /// How [`add_direct`] sums the spot lights.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SpotMode {
     /// Every spot at every gather point.
     Exact,

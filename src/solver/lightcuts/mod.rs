@@ -14,7 +14,10 @@
 //! Batched visibility: the gather points of a tile refine in lockstep; each step collects
 //! every point's new shadow ray into one batch for [`crate::visibility::Visibility::occluded_batch`].
 
+pub mod method;
 pub mod reconstruct;
+
+pub use method::METHOD;
 
 use super::cut::heap::CutHeap;
 use super::cut::{bounds, frame_trees, magnitude, Target, Trees};
@@ -29,7 +32,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Lightcuts settings; defaults are the paper's.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LightcutsSettings {
     /// Relative error threshold (paper: 2%, from Weber's law).
     pub error: f32,

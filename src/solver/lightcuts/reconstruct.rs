@@ -84,7 +84,8 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 /// Reconstruction-cut settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ReconstructSettings {
     /// Edge of the coarsest sample blocks in pixels (full cuts at their corners). Ours:
     /// 8, i.e. one full cut per 64 pixels on smooth surfaces.

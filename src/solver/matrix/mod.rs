@@ -19,6 +19,8 @@
 
 pub mod cluster;
 
+pub mod args;
+
 use super::Frame;
 use crate::light::shading::ShadeCtx;
 use crate::light::LightSet;

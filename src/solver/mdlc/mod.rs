@@ -35,6 +35,9 @@
 
 pub mod bounds;
 pub mod gather_tree;
+pub mod method;
+
+pub use method::METHOD;
 
 use super::cut::bounds::BoundCtx;
 use super::cut::heap::CutHeap;
@@ -51,7 +54,8 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// Multidimensional Lightcuts settings; defaults follow the papers.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MdlcSettings {
     /// Relative error threshold of a pair against the pixel estimate (2%, as Lightcuts).
     pub error: f32,

@@ -36,6 +36,10 @@
 //! plus 32 bytes of header, so at most `24·lights + 32` bytes (reported as
 //! `cache_bytes`).
 
+pub mod method;
+
+pub use method::METHOD;
+
 use super::matrix::{self, Lights, Phase};
 use super::mrcs::sample_rows;
 use super::{Frame, Solver, SolverStats};
@@ -58,7 +62,8 @@ const MIN_COS: f32 = 0.5;
 const REACH: f32 = 4.0;
 
 /// Importance-caching settings.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct IcSettings {
     /// Importance records (gather points with a full matrix row). The paper uses a few
     /// thousand per image.

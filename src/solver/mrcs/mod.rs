@@ -19,6 +19,10 @@
 //! left out, as in the paper; with `columns` at least the number of non-zero columns
 //! every one is rendered with weight exactly 1 (brute force on them).
 
+pub mod method;
+
+pub use method::METHOD;
+
 use super::matrix::{self, cluster, ColumnBatch, Lights, Phase};
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
@@ -37,7 +41,8 @@ const STAGE_PICK: u64 = 12;
 const STAGE_ROW_FILL: u64 = 13;
 
 /// MRCS settings; defaults are the paper's (300 rows, 900 columns).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MrcsSettings {
     /// Sampled rows (gather points) of the reduced matrix.
     pub rows: usize,

@@ -16,6 +16,10 @@
 //! With a medium the vectorised Lambertian path is left out (the scalar path applies the
 //! transmittance); volume gather points skip the tangent-plane cull.
 
+pub mod method;
+
+pub use method::METHOD;
+
 use super::{tiles, Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::light::shading::ShadeCtx;
@@ -240,7 +244,8 @@ impl Chunk {
 }
 
 /// Brute-force settings.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BruteForce {
     /// Shadow rays per backend call.
     pub batch: usize,

@@ -24,6 +24,10 @@
 //! could not be checked here, so the defaults (512 slices, 8 neighbours, a third of the
 //! per-slice budget globally) are our choice and the note says so.
 
+pub mod method;
+
+pub use method::METHOD;
+
 use super::matrix::{self, cluster, ColMatrix, ColumnBatch, Lights, Phase};
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
@@ -46,7 +50,8 @@ const STAGE_PICK: u64 = 22;
 pub const DEFENSIVE: f64 = 0.3;
 
 /// LightSlice settings (defaults: see the module docs).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LightSliceSettings {
     pub slices: usize,
     pub neighbours: usize,

@@ -1,0 +1,60 @@
+//! Multidimensional Lightcuts as a line of the method table.
+
+use super::{Mdlc, MdlcSettings};
+use crate::solver::cut::{CutArgs, CUT_FLAGS, ERROR_KNOB};
+use crate::solver::method::{self, args, Method, Settings};
+use crate::solver::Solver;
+
+pub static METHOD: Method = Method {
+    name: "mdlc",
+    about: "Multidimensional Lightcuts (Walter et al. 2006): per-pixel gather tree × light \
+            trees, pairs refined to the 2% threshold of the pixel estimate",
+    flags: &[&CUT_FLAGS],
+    defaults: || Box::new(MdlcSettings::default()),
+    from_args,
+    from_json: method::from_json::<MdlcSettings>,
+    knob: Some(ERROR_KNOB),
+};
+
+fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
+    let cut: CutArgs = args(m)?;
+    let (error, max_cut) = cut.checked(MdlcSettings::default().max_cut)?;
+    Ok(Box::new(MdlcSettings {
+        error,
+        max_cut,
+        ..Default::default()
+    }))
+}
+
+impl Settings for MdlcSettings {
+    fn method(&self) -> &'static Method {
+        &METHOD
+    }
+
+    fn solver(&self) -> Box<dyn Solver> {
+        Box::new(Mdlc { settings: *self })
+    }
+
+    fn memory(&self, lights: u64, points: u64) -> Vec<(&'static str, u64)> {
+        vec![
+            ("light tree", crate::light::tree::light_tree_bytes(lights)),
+            ("gather trees and cuts", super::scratch_bytes(points, self)),
+        ]
+    }
+
+    fn set_knob(&mut self, value: f64) {
+        self.error = value as f32;
+    }
+
+    fn to_json(&self) -> serde_json::Value {
+        method::to_json(self)
+    }
+
+    fn boxed(&self) -> Box<dyn Settings> {
+        Box::new(*self)
+    }
+
+    fn images(&self) -> Vec<(&'static str, f32)> {
+        vec![("cut_size", self.max_cut as f32), ("error_bound", 1.0)]
+    }
+}

@@ -1,0 +1,66 @@
+//! MRCS as a line of the method table.
+
+use super::{Mrcs, MrcsSettings};
+use crate::solver::matrix::args::{check_dim, MatrixArgs, COLUMNS_KNOB, MATRIX_FLAGS};
+use crate::solver::method::{self, args, Flags, Method, Settings};
+use crate::solver::Solver;
+
+/// MRCS's own flags (the column budget is shared with LightSlice: [`MatrixArgs`]).
+#[derive(clap::Args, Debug)]
+#[command(next_help_heading = "MRCS")]
+pub struct MrcsArgs {
+    /// Sampled rows (gather points) of the reduced matrix (paper: 300). The reduced
+    /// matrix takes rows × lights × 4 bytes.
+    #[arg(long, default_value_t = 300)]
+    pub rows: usize,
+}
+
+static FLAGS: Flags = Flags::of::<MrcsArgs>();
+
+pub static METHOD: Method = Method {
+    name: "mrcs",
+    about: "Matrix Row-Column Sampling (Hašan et al. 2007): 300 rows, 900 clustered columns",
+    flags: &[&MATRIX_FLAGS, &FLAGS],
+    defaults: || Box::new(MrcsSettings::default()),
+    from_args,
+    from_json: method::from_json::<MrcsSettings>,
+    knob: Some(COLUMNS_KNOB),
+};
+
+fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
+    let mx: MatrixArgs = args(m)?;
+    let own: MrcsArgs = args(m)?;
+    Ok(Box::new(MrcsSettings {
+        rows: check_dim("--rows", own.rows)?,
+        columns: check_dim("--columns", mx.columns)?,
+        ..Default::default()
+    }))
+}
+
+impl Settings for MrcsSettings {
+    fn method(&self) -> &'static Method {
+        &METHOD
+    }
+
+    fn solver(&self) -> Box<dyn Solver> {
+        Box::new(Mrcs { settings: *self })
+    }
+
+    /// The reduced matrix holds one f32 per (row, light).
+    fn memory(&self, lights: u64, _points: u64) -> Vec<(&'static str, u64)> {
+        let bytes = lights.saturating_mul(self.rows as u64).saturating_mul(4);
+        vec![("reduced matrix", bytes)]
+    }
+
+    fn set_knob(&mut self, value: f64) {
+        self.columns = value as usize;
+    }
+
+    fn to_json(&self) -> serde_json::Value {
+        method::to_json(self)
+    }
+
+    fn boxed(&self) -> Box<dyn Settings> {
+        Box::new(*self)
+    }
+}
