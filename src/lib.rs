@@ -59,6 +59,7 @@
 //!   motion blur by tracing each camera sample at its own shutter time ([`gather`],
 //!   [`visibility::motion`], [`scene::motion`]).
 
+pub mod app;
 pub mod bench;
 pub mod cli;
 pub mod error;
@@ -75,6 +76,7 @@ pub mod pool;
 pub mod prep;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod solver;
 pub mod sweep;

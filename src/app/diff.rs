@@ -1,0 +1,94 @@
+//! `manylight diff`.
+
+use super::check_images;
+use crate::error::{Error, Result};
+use crate::film::{self, metrics};
+use crate::output::{Kind, Outputs};
+use std::path::Path;
+
+/// `diff --exact`: bit identity of the pixel data.
+pub fn run_exact(image: &Path, reference: &Path) -> Result<()> {
+    check_images(image, reference, 0)?;
+    let (a, b) = (film::read_exr(image)?, film::read_exr(reference)?);
+    if (a.width, a.height) != (b.width, b.height) {
+        return Err(Error::input(
+            image,
+            None,
+            format!(
+                "is {}x{}, {} is {}x{}",
+                a.width,
+                a.height,
+                reference.display(),
+                b.width,
+                b.height
+            ),
+        ));
+    }
+    let bits = |v: glam::Vec3| v.to_array().map(f32::to_bits);
+    let differ: Vec<usize> = (0..a.pixels.len())
+        .filter(|&i| bits(a.pixels[i]) != bits(b.pixels[i]))
+        .collect();
+    if let Some(&i) = differ.first() {
+        return Err(Error::Differ(format!(
+            "{}: pixel data differ from {} in {} of {} pixels (first at x {} y {})",
+            image.display(),
+            reference.display(),
+            differ.len(),
+            a.pixels.len(),
+            i % a.width,
+            i / a.width
+        )));
+    }
+    outln!(
+        "identical: {} pixels, bit for bit ({} and {})",
+        a.pixels.len(),
+        image.display(),
+        reference.display()
+    );
+    Ok(())
+}
+
+pub fn run(
+    a: &Path,
+    b: &Path,
+    as_json: bool,
+    error_image: Option<&Path>,
+    scale: f32,
+) -> Result<()> {
+    let mut files = Outputs::new();
+    files.inputs([a, b])?;
+    if let Some(p) = error_image {
+        files.declare(p, Kind::Png)?;
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::Usage(format!(
+            "--error-scale must be finite and > 0, got {scale}"
+        )));
+    }
+    // Relative errors, their sorted copy for percentiles and the SSIM luminance planes.
+    check_images(a, b, 32)?;
+    let fa = film::read_exr(a)?;
+    let fb = film::read_exr(b)?;
+    for (path, f) in [(a, &fa), (b, &fb)] {
+        let bad = f.count_nonfinite();
+        if bad > 0 {
+            return Err(Error::input(
+                path,
+                None,
+                format!("{bad} pixels are NaN or infinite; refusing to compare"),
+            ));
+        }
+    }
+    let m = metrics::diff(&fa, &fb)
+        .map_err(|e| Error::Usage(format!("{} vs {}: {e}", a.display(), b.display())))?;
+    if let Some(p) = error_image {
+        metrics::stage_error_png(&mut files, p, &fa, &fb, scale)?;
+        files.commit()?;
+    }
+    if as_json {
+        outln!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
+    } else {
+        out!("{}", m.to_text());
+    }
+    Ok(())
+}

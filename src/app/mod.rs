@@ -1,0 +1,116 @@
+//! The commands behind `manylight`'s subcommands: each turns parsed arguments
+//! ([`crate::cli`]) into a validated configuration, runs the library and reports. The
+//! binary only parses, dispatches and maps errors to exit codes.
+
+/// Writes to standard output without a newline; see [`emit`].
+macro_rules! out {
+    ($($t:tt)*) => { $crate::app::emit(format_args!($($t)*), false) };
+}
+
+/// Writes a line to standard output; see [`emit`].
+macro_rules! outln {
+    ($($t:tt)*) => { $crate::app::emit(format_args!($($t)*), true) };
+}
+
+pub mod diff;
+pub mod info;
+pub mod merge;
+pub mod prepare;
+pub mod render;
+pub mod sweep;
+
+use crate::cli::BackendArg;
+use crate::error::{Error, Result};
+use crate::film;
+use crate::memory;
+use crate::visibility::{self, BackendKind};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Standard output that never panics: a reader that went away (`| head`) ends the process
+/// quietly with the shell's code for SIGPIPE (141); any other failure (a full disk under
+/// `> file`) is reported and ends it with exit code 1, so results are never lost silently.
+pub fn emit(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write;
+    let mut s = std::io::stdout().lock();
+    let r = s
+        .write_fmt(args)
+        .and_then(|()| if newline { s.write_all(b"\n") } else { Ok(()) })
+        .and_then(|()| s.flush());
+    if let Err(e) = r {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("manylight: error: standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// The exit code of an error: 2 for bad input or usage, 1 for anything else (a failed
+/// write, images that differ).
+pub fn exit_code(e: &Error) -> u8 {
+    match e {
+        Error::Input { .. } | Error::Usage(_) | Error::Film(_) | Error::Backend(_) => 2,
+        Error::Io { .. } | Error::Differ(_) => 1,
+    }
+}
+
+pub fn backend_kind(arg: Option<BackendArg>, quiet: bool) -> Result<BackendKind> {
+    Ok(match arg {
+        Some(BackendArg::Embree) if !visibility::embree_available() => {
+            return Err(Error::Backend(visibility::BackendError::EmbreeUnavailable))
+        }
+        Some(BackendArg::Embree) => BackendKind::Embree,
+        Some(BackendArg::Bvh) => BackendKind::Bvh,
+        Some(BackendArg::Brute) => BackendKind::Brute,
+        None => {
+            let k = BackendKind::default_available();
+            if k != BackendKind::Embree && !quiet {
+                eprintln!("manylight: note: {}", visibility::EMBREE_ADVICE);
+            }
+            k
+        }
+    })
+}
+
+pub fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(
+        "{spinner} {msg} [{bar:40}] {percent}% {elapsed_precise} eta {eta}",
+    ) {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb
+}
+
+/// The `--stats` file, or `None` for none or `-` (standard output).
+pub fn stats_file(stats: &Option<PathBuf>) -> Option<&PathBuf> {
+    stats.as_ref().filter(|p| p.as_os_str() != "-")
+}
+
+/// The last component of `p`, for naming a part of an estimate.
+pub fn file_name(p: &Path) -> String {
+    p.file_name()
+        .unwrap_or(p.as_os_str())
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Checks, from their headers, that the two images of a comparison fit in memory with
+/// `per_pixel` bytes of working buffers over the first.
+pub fn check_images(a: &Path, b: &Path, per_pixel: u64) -> Result<()> {
+    let mut e = memory::Estimate::default();
+    for (i, p) in [a, b].into_iter().enumerate() {
+        let (w, h) = film::exr_dimensions(p)?;
+        let px = (w as u64).saturating_mul(h as u64);
+        e.add(format!("image {}", file_name(p)), px.saturating_mul(12));
+        if i == 0 {
+            e.add("error metrics", px.saturating_mul(per_pixel));
+        }
+    }
+    memory::check_for(&e, "this comparison", a)
+}

@@ -1,0 +1,55 @@
+//! `manylight prepare`.
+
+use super::backend_kind;
+use crate::cli::PrepareArgs;
+use crate::error::Result;
+use crate::light::OrientedVpl;
+use crate::memory;
+use crate::output::{Kind, Outputs};
+use crate::render;
+use crate::scene::Scene;
+use std::path::PathBuf;
+
+pub fn run(a: &PrepareArgs) -> Result<()> {
+    let backend = backend_kind(a.backend, a.quiet)?;
+    let ov = a.scene_overrides.overrides();
+    let scene = Scene::load(&a.scene, &ov)?;
+    let mut files = Outputs::new();
+    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.declare(&a.out, Kind::Prep)?;
+    // The VPLs, their encoding and its copy in the preparation, and the trees likewise.
+    let n = render::vpl_target(&scene);
+    let mut e = scene.memory.clone();
+    e.add("VPLs", memory::bytes::<OrientedVpl>(n));
+    e.add(
+        "VPL file",
+        memory::bytes::<OrientedVpl>(n).saturating_mul(2),
+    );
+    if a.light_tree {
+        e.add(
+            "light trees",
+            crate::light::tree::light_tree_bytes(n).saturating_mul(3),
+        );
+    }
+    memory::check_for(&e, "this preparation", &scene.path)?;
+    let t = std::time::Instant::now();
+    let vis = render::build_backend(&scene, backend)?;
+    let (lights, generate) = render::lights_for(&scene, vis.as_ref(), None)?;
+    let trees = a
+        .light_tree
+        .then(|| crate::prep::build_trees(&scene, &lights));
+    crate::prep::stage(&mut files, &a.out, &scene, &lights, trees.as_ref())?;
+    files.commit()?;
+    if !a.quiet {
+        eprintln!(
+            "manylight: prepared {} VPLs{} in {:.2} s ({:.2} s generating) | scene hash {:016x} | {}",
+            lights.len(),
+            if trees.is_some() { " and their light trees" } else { "" },
+            t.elapsed().as_secs_f64(),
+            generate.time_s,
+            crate::prep::scene_hash(&scene),
+            a.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,232 @@
+//! `manylight render`: arguments → a validated [`RenderJob`] (scene loaded, method
+//! settings checked, every output declared) → the render → its outputs, committed together.
+
+use super::{backend_kind, progress_bar, stats_file};
+use crate::cli::RenderArgs;
+use crate::error::{Error, Result};
+use crate::film;
+use crate::output::{Kind, Outputs};
+use crate::render::{self, RenderConfig, RenderOutput};
+use crate::report::RenderReport;
+use crate::scene::Scene;
+use crate::solver::cut::spot::SpotMode;
+use crate::solver::{Method, METHODS};
+use std::path::PathBuf;
+
+/// `--method`, else the scene's `[render] method` (an unknown name is an error at its
+/// line), else brute force.
+pub fn method_of(flag: Option<&'static Method>, scene: &Scene) -> Result<&'static Method> {
+    match (flag, &scene.method) {
+        (Some(m), _) => Ok(m),
+        (None, Some((name, line))) => crate::solver::method(name).ok_or_else(|| {
+            Error::input(
+                &scene.path,
+                Some(*line),
+                format!(
+                    "render.method: unknown method `{name}` (known: {})",
+                    crate::solver::TABLE.names().join(", ")
+                ),
+            )
+        }),
+        (None, None) => Ok(&crate::solver::brute::METHOD),
+    }
+}
+
+/// The methods whose solvers report the per-pixel image `name`.
+fn reporting(name: &str) -> String {
+    let m: Vec<&str> = METHODS
+        .iter()
+        .filter(|m| (m.defaults)().images().iter().any(|(n, _)| *n == name))
+        .map(|m| m.name)
+        .collect();
+    m.join(" or ")
+}
+
+/// `--spot-error`: 0 = exact, else a cut at that relative error.
+fn spot_mode(flag: Option<f32>) -> Result<Option<SpotMode>> {
+    match flag {
+        None => Ok(None),
+        Some(0.0) => Ok(Some(SpotMode::Exact)),
+        Some(e) if e.is_finite() && e > 0.0 => Ok(Some(crate::solver::spot_cut(e))),
+        Some(e) => Err(Error::Usage(format!(
+            "--spot-error must be finite and >= 0, got {e}"
+        ))),
+    }
+}
+
+/// A render ready to run: everything checked, every output declared.
+pub struct RenderJob<'a> {
+    args: &'a RenderArgs,
+    scene: Scene,
+    cfg: RenderConfig,
+    /// `(K, N)` of `--tile K/N`.
+    tile: Option<(usize, usize)>,
+    png: Option<PathBuf>,
+    files: Outputs,
+}
+
+impl<'a> RenderJob<'a> {
+    /// Loads the scene and validates the arguments against it; refuses outputs that
+    /// clash with an input or with each other before anything is rendered.
+    pub fn new(a: &'a RenderArgs) -> Result<RenderJob<'a>> {
+        if !a.exposure.is_finite() {
+            return Err(Error::Usage("--exposure must be finite".into()));
+        }
+        let backend = backend_kind(a.backend, a.quiet)?;
+        let mut ov = a.scene_overrides.overrides();
+        ov.spp = a.spp;
+        let scene = Scene::load(&a.scene, &ov)?;
+        let method = method_of(a.method, &scene)?;
+        let settings = a.methods.settings(method).map_err(Error::Usage)?;
+        let images = settings.images();
+        for (flag, path, name) in [
+            ("--cut-image", &a.cut_image, "cut_size"),
+            ("--bound-image", &a.bound_image, "error_bound"),
+        ] {
+            if path.is_some() && !images.iter().any(|(n, _)| *n == name) {
+                return Err(Error::Usage(format!(
+                    "{flag} needs --method {}",
+                    reporting(name)
+                )));
+            }
+        }
+        let tile = a
+            .tile
+            .as_deref()
+            .map(|t| crate::tile::parse_tile(t, scene.camera.height))
+            .transpose()?;
+        if tile.is_some() && (a.cut_image.is_some() || a.bound_image.is_some()) {
+            return Err(Error::Usage(
+                "--cut-image and --bound-image cannot be combined with --tile".into(),
+            ));
+        }
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let cfg = RenderConfig {
+            settings,
+            spot: spot_mode(a.spot_error)?,
+            backend,
+            spp: scene.spp,
+            load_vpls: a.load_vpls.clone(),
+            load_prep: a.load_prep.clone(),
+            region: tile.map(|(k, n)| crate::tile::partition(w, h, k, n)),
+        };
+        let png = a
+            .png
+            .as_ref()
+            .map(|p| p.clone().unwrap_or_else(|| a.out.with_extension("png")));
+        let mut files = Outputs::new();
+        files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+        files.inputs(a.load_vpls.iter().chain(&a.load_prep).map(PathBuf::as_path))?;
+        files.declare(&a.out, Kind::Exr)?;
+        for (p, kind) in [
+            (png.as_ref(), Kind::Png),
+            (a.cut_image.as_ref(), Kind::Png),
+            (a.bound_image.as_ref(), Kind::Exr),
+            (a.save_vpls.as_ref(), Kind::Vpl),
+            (stats_file(&a.stats), Kind::Json),
+        ] {
+            if let Some(p) = p {
+                files.declare(p, kind)?;
+            }
+        }
+        Ok(RenderJob {
+            args: a,
+            scene,
+            cfg,
+            tile,
+            png,
+            files,
+        })
+    }
+
+    /// Renders, stages every output and commits them together; prints the stats JSON
+    /// for `--stats -` and the summary line unless quiet.
+    pub fn run(mut self) -> Result<()> {
+        let (a, scene) = (self.args, &self.scene);
+        let pb = progress_bar((scene.camera.width * scene.camera.height) as u64, a.quiet);
+        pb.set_message(format!(
+            "{} on {}",
+            self.cfg.settings.method(),
+            self.cfg.backend
+        ));
+        let out = render::render(scene, &self.cfg, &pb)?;
+        pb.finish_and_clear();
+        let report = RenderReport::new(scene, &self.cfg, &out, a.tile.clone());
+        let meta = self.metadata(&report, &out);
+        let files = &mut self.files;
+        film::stage_exr(files, &a.out, &out.film, &meta)?;
+        if let Some(path) = &self.png {
+            film::stage_png(files, path, &out.film, a.exposure)?;
+        }
+        let scale = |name: &str| {
+            let images = self.cfg.settings.images();
+            images.iter().find(|(n, _)| *n == name).map_or(1.0, |i| i.1)
+        };
+        let (w, h) = (out.film.width, out.film.height);
+        for (name, values) in &out.solver.images {
+            match (*name, &a.cut_image, &a.bound_image) {
+                ("cut_size", Some(p), _) => {
+                    film::stage_scalar_png(files, p, w, h, values, scale(name))?;
+                }
+                ("error_bound", _, Some(p)) => {
+                    let pixels = values.iter().map(|&v| glam::Vec3::splat(v)).collect();
+                    let f = film::Film::from_pixels(w, h, pixels)
+                        .ok_or_else(|| Error::Usage("internal: bound image size".into()))?;
+                    film::stage_exr(files, p, &f, &meta)?;
+                }
+                _ => {}
+            }
+        }
+        if let Some(p) = &a.save_vpls {
+            crate::light::io::stage(files, p, &out.lights)?;
+        }
+        let stats = a.stats.as_ref().map(|_| report.to_json());
+        if let (Some(text), Some(p)) = (&stats, stats_file(&a.stats)) {
+            files.stage(p, |w| {
+                std::io::Write::write_all(w, text.as_bytes()).map_err(Into::into)
+            })?;
+        }
+        self.files.commit()?;
+        if let (Some(text), None) = (&stats, stats_file(&a.stats)) {
+            outln!("{text}");
+        }
+        if !a.quiet {
+            eprintln!("{}", report.summary(&a.out));
+        }
+        Ok(())
+    }
+
+    /// The EXR metadata: the report's keys, plus what decides the pixel values (so that
+    /// `merge` can refuse parts of other renders) and a part's region.
+    fn metadata(&self, report: &RenderReport, out: &RenderOutput) -> Vec<(String, String)> {
+        use crate::tile::keys;
+        let (scene, cfg) = (&self.scene, &self.cfg);
+        let mut meta = report.exr_metadata();
+        let config = crate::tile::Fnv::default()
+            .str(cfg.settings.method().name)
+            .str(&cfg.settings.to_json().to_string())
+            .str(&format!("{:?}", cfg.spot_mode()))
+            .str(&cfg.spp.to_string())
+            .str(out.backend)
+            .hex();
+        meta.push((
+            keys::SCENE_HASH.into(),
+            format!("{:016x}", crate::prep::scene_hash(scene)),
+        ));
+        meta.push((
+            keys::VPL_HASH.into(),
+            format!("{:016x}", crate::prep::vpl_hash(&out.lights)),
+        ));
+        meta.push((keys::CONFIG.into(), config));
+        if let (Some((k, n)), Some(r)) = (self.tile, cfg.region) {
+            let size = (scene.camera.width, scene.camera.height);
+            meta.extend(crate::tile::part_metadata(r, k, n, size));
+        }
+        meta
+    }
+}
+
+/// `manylight render`.
+pub fn run(a: &RenderArgs) -> Result<()> {
+    RenderJob::new(a)?.run()
+}
