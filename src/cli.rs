@@ -43,7 +43,7 @@ pub enum Command {
     /// Generate a scene's VPLs once and write them, with the scene's hash and seed, for
     /// `render --load-prep` (so the N tasks of an array job do not each regenerate them).
     Prepare(Box<PrepareArgs>),
-    /// Assemble the partial images of `render --tile K/N` into one image; refuses parts of
+    /// Assemble the partial images of `render --part K/N` into one image; refuses parts of
     /// different renders (scene, seed, method, settings, VPL set) and overlapping or
     /// missing parts.
     Merge {
@@ -138,8 +138,8 @@ pub struct RenderArgs {
     /// Render only part K of N (0 <= K < N; row bands of the image) to a partial EXR that
     /// records its region; `manylight merge` assembles the parts into the image a single
     /// render gives, bit for bit.
-    #[arg(long, value_name = "K/N")]
-    pub tile: Option<String>,
+    #[arg(long, value_name = "K/N", alias = "tile")]
+    pub part: Option<String>,
     /// Relative error of the spot lights' direct light, summed by a lightcut over the
     /// spots for every method; 0 = every spot at every point [default: 0 for brute,
     /// else 0.02].

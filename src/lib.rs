@@ -12,7 +12,7 @@
 //! Film ──film::write_exr / write_png──▶ files (written to a temporary name, then renamed)
 //! ```
 //!
-//! [`tile`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
+//! [`part`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
 //! arrays: `scripts/slurm/`); [`mod@reference`] is an independent path tracer; [`memory`]
 //! refuses renders that cannot fit before they allocate.
 //!
@@ -71,6 +71,7 @@ pub mod limits;
 pub mod math;
 pub mod memory;
 pub mod output;
+pub mod part;
 pub mod plot;
 pub mod pool;
 pub mod prep;
@@ -80,5 +81,4 @@ pub mod report;
 pub mod scene;
 pub mod solver;
 pub mod sweep;
-pub mod tile;
 pub mod visibility;

@@ -24,8 +24,8 @@
 use crate::error::{Error, Result};
 use crate::light::tree::{Kind, LightNode, LightTree, LightTrees};
 use crate::light::{io, LightSet};
+use crate::part::Fnv;
 use crate::scene::Scene;
-use crate::tile::Fnv;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MLPREP\0\x01";

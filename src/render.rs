@@ -28,8 +28,8 @@ pub struct RenderConfig {
     pub load_vpls: Option<PathBuf>,
     /// Use the VPLs of this preparation ([`crate::prep`]), checked against the scene.
     pub load_prep: Option<PathBuf>,
-    /// Render only this region (`--tile`); the film is then the region's size.
-    pub region: Option<crate::tile::Region>,
+    /// Render only this region (`--part`); the film is then the region's size.
+    pub region: Option<crate::part::Region>,
 }
 
 impl RenderConfig {
@@ -286,7 +286,7 @@ pub fn solve_region(
     vis: &dyn Visibility,
     settings: &dyn Settings,
     spot: SpotMode,
-    region: Option<crate::tile::Region>,
+    region: Option<crate::part::Region>,
     light_trees: Option<&crate::light::tree::LightTrees>,
     progress: &ProgressBar,
 ) -> (Film, SolverStats, f64) {
@@ -319,7 +319,7 @@ pub fn solve_region(
         stats.extra.insert("spot_avg_cut".into(), per_point.into());
     }
     let film = match region {
-        Some(r) => crate::tile::crop(&film, r),
+        Some(r) => crate::part::crop(&film, r),
         None => film,
     };
     (film, stats, t.elapsed().as_secs_f64())

@@ -54,7 +54,7 @@ pub struct RenderReport {
     pub height: usize,
     pub spp: usize,
     /// `K/N` of a partial render.
-    pub tile: Option<String>,
+    pub part: Option<String>,
     pub loaded_prep: bool,
     pub seed: u64,
     pub max_bounces: u32,
@@ -75,12 +75,12 @@ pub struct RenderReport {
 }
 
 impl RenderReport {
-    /// The report of `out`, a render of `scene` with `cfg` (`tile`: the `--tile` text).
+    /// The report of `out`, a render of `scene` with `cfg` (`part`: the `--part` text).
     pub fn new(
         scene: &Scene,
         cfg: &RenderConfig,
         out: &RenderOutput,
-        tile: Option<String>,
+        part: Option<String>,
     ) -> RenderReport {
         let l = &out.lights;
         let generated = cfg.load_vpls.is_none();
@@ -96,7 +96,7 @@ impl RenderReport {
             width: out.film.width,
             height: out.film.height,
             spp: cfg.spp,
-            tile,
+            part,
             loaded_prep: cfg.load_prep.is_some(),
             seed: scene.vpl.seed,
             max_bounces: scene.vpl.max_bounces,

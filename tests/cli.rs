@@ -443,7 +443,7 @@ fn cli_forms_are_consistent() {
     }
     for k in 0..2 {
         manylight()
-            .args(["render", "scene.toml", "-q", "--tile", &format!("{k}/2")])
+            .args(["render", "scene.toml", "-q", "--part", &format!("{k}/2")])
             .args(["-o", &format!("p{k}.exr")])
             .current_dir(&dir)
             .run_ok();
@@ -485,7 +485,7 @@ fn cli_forms_are_consistent() {
     // General options stay under "Options", not under the last heading before them.
     let options = help.find("Options:").expect("Options");
     let scene = help.find("Scene (overrides").expect("Scene heading");
-    for flag in ["--spp", "--quiet", "--tile", "--save-vpls"] {
+    for flag in ["--spp", "--quiet", "--part", "--save-vpls"] {
         let at = help
             .find(&format!("{flag} "))
             .or_else(|| help.find(flag))

@@ -198,7 +198,7 @@ fn merge_refuses_a_part_holding_nan() {
             .arg(&scene)
             .arg("--out")
             .arg(p)
-            .arg(format!("--tile={k}/2"))
+            .arg(format!("--part={k}/2"))
             .run_ok();
     }
     let mut f = manylight::film::read_exr(&parts[1]).expect("read part");

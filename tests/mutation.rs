@@ -16,8 +16,8 @@ use manylight::film::{self, Film};
 use manylight::light::io as vpl_io;
 use manylight::light::tree::LightTrees;
 use manylight::light::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
+use manylight::part;
 use manylight::scene::{Overrides, Scene};
-use manylight::tile;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc, Mutex};
@@ -950,7 +950,7 @@ fn fix_prep(b: &mut [u8], original: &[u8]) {
         return;
     }
     let tree_len = (b.len() - vpl_end - 16) as u64;
-    let hash = tile::Fnv::default().bytes(&b[vpl_end + 16..]).finish();
+    let hash = part::Fnv::default().bytes(&b[vpl_end + 16..]).finish();
     b[vpl_end..vpl_end + 8].copy_from_slice(&tree_len.to_le_bytes());
     b[vpl_end + 8..vpl_end + 16].copy_from_slice(&hash.to_le_bytes());
 }
@@ -1037,13 +1037,13 @@ fn exr_mutations() {
 
 /// The metadata of part `k` of 2 of an 8×6 render.
 fn part_meta(k: usize) -> Vec<(String, String)> {
-    let mut m = tile::part_metadata(tile::partition(8, 6, k, 2), k, 2, (8, 6));
+    let mut m = part::part_metadata(part::partition(8, 6, k, 2), k, 2, (8, 6));
     for (name, value) in [
-        (tile::keys::SCENE_HASH, "00ff"),
-        (tile::keys::VPL_HASH, "1234"),
-        (tile::keys::CONFIG, "abcd"),
-        (tile::keys::METHOD, "lightcuts"),
-        (tile::keys::SEED, "1"),
+        (part::keys::SCENE_HASH, "00ff"),
+        (part::keys::VPL_HASH, "1234"),
+        (part::keys::CONFIG, "abcd"),
+        (part::keys::METHOD, "lightcuts"),
+        (part::keys::SEED, "1"),
     ] {
         m.push((name.to_string(), value.to_string()));
     }
@@ -1080,7 +1080,7 @@ fn merge_mutations() {
     let dir = scratch("mutation_merge");
     let full = film(8, 6);
     let parts: Vec<(Film, Vec<(String, String)>)> = (0..2)
-        .map(|k| (tile::crop(&full, tile::partition(8, 6, k, 2)), part_meta(k)))
+        .map(|k| (part::crop(&full, part::partition(8, 6, k, 2)), part_meta(k)))
         .collect();
     let paths: Vec<PathBuf> = (0..2).map(|k| dir.join(format!("p{k}.exr"))).collect();
     let bytes: Vec<Vec<u8>> = parts
@@ -1088,7 +1088,7 @@ fn merge_mutations() {
         .enumerate()
         .map(|(k, (f, m))| exr_bytes(&dir, &format!("p{k}.exr"), f, m))
         .collect();
-    let (merged, _) = tile::merge(&paths).expect("merge");
+    let (merged, _) = part::merge(&paths).expect("merge");
     assert_eq!(merged, full);
     // The fuzz input picks the mode: byte mutations of one part's file, or mutations of
     // the metadata it records (which the bytes rarely reach intact).
@@ -1118,7 +1118,7 @@ fn merge_mutations() {
         } else {
             paths.clone()
         };
-        match tile::merge(&order) {
+        match part::merge(&order) {
             Ok((f, _)) => check_film(&f),
             Err(Error::Usage(m)) if m.contains(&*dir.to_string_lossy()) && !m.contains('\n') => {
                 Ok(Verdict::Rejected)
@@ -1209,7 +1209,7 @@ fn merge_refuses_absurd_part_counts_on_one_line() {
     let full = film(8, 6);
     let paths: Vec<PathBuf> = (0..2).map(|k| dir.join(format!("p{k}.exr"))).collect();
     let write = |k: usize, m: &[(String, String)]| {
-        let f = tile::crop(&full, tile::partition(8, 6, k, 2));
+        let f = part::crop(&full, part::partition(8, 6, k, 2));
         film::write_exr(&paths[k], &f, m).expect("write");
     };
     let set = |m: &mut Vec<(String, String)>, key: &str, v: &str| {
@@ -1219,17 +1219,17 @@ fn merge_refuses_absurd_part_counts_on_one_line() {
     };
     write(1, &part_meta(1));
     let mut m = part_meta(0);
-    set(&mut m, tile::keys::N, "1000000000000");
+    set(&mut m, part::keys::N, "1000000000000");
     write(0, &m);
-    assert_names(tile::merge(&paths), "p0.exr", "not a partial image");
+    assert_names(part::merge(&paths), "p0.exr", "not a partial image");
     let mut m = part_meta(0);
-    set(&mut m, tile::keys::FULL, "4294967296x4294967296");
+    set(&mut m, part::keys::FULL, "4294967296x4294967296");
     write(0, &m);
-    assert_names(tile::merge(&paths), "p0.exr", "not a partial image");
+    assert_names(part::merge(&paths), "p0.exr", "not a partial image");
     let mut m = part_meta(0);
-    set(&mut m, tile::keys::CONFIG, "ab\ncd");
+    set(&mut m, part::keys::CONFIG, "ab\ncd");
     write(0, &m);
-    assert_names(tile::merge(&paths), "p1.exr", "\\n");
+    assert_names(part::merge(&paths), "p1.exr", "\\n");
 }
 
 /// `Kd` with one value made tobj panic (it unwraps a three-element conversion).

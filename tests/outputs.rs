@@ -148,7 +148,7 @@ fn outputs_that_are_inputs_are_refused_and_the_inputs_survive() {
     let parts: Vec<String> = (0..2).map(|k| format!("part{k}.exr")).collect();
     for (k, p) in parts.iter().enumerate() {
         render(&scene)
-            .args(["--out", p, "--tile", &format!("{k}/2")])
+            .args(["--out", p, "--part", &format!("{k}/2")])
             .current_dir(&dir)
             .run_ok();
     }

@@ -1,7 +1,7 @@
 //! Reconstruction cuts (`--method lightcuts --reconstruct`, Walter et al. 2005): close to
 //! full lightcuts and to brute force on the same VPLs and gather points, with fewer shadow
 //! rays at several samples per pixel; bit-identical for 1 and 2 threads, any Lightcuts
-//! tile size and merged `--tile` parts; the flags' refusals and the stats.
+//! block size and merged `--part` parts; the flags' refusals and the stats.
 
 use crate::cli::{manylight, scratch};
 use crate::common::*;
@@ -9,12 +9,12 @@ use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
 use manylight::gather::{self, GatherBuffer};
 use manylight::light::LightSet;
+use manylight::part::{partition, Region};
 use manylight::render::{self, solve_region};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
 use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::{Settings, SolverStats};
-use manylight::tile::{partition, Region};
 use manylight::visibility::Visibility;
 
 struct Setup {
@@ -136,8 +136,8 @@ fn reconstruction_is_close_to_full_cuts_and_brute_force_with_fewer_rays() {
     assert!((per_px - rec_stats.shadow_rays as f64 / 1024.0).abs() < 1e-9);
 }
 
-/// Bit-identical for 1 and 2 threads, for the default Lightcuts tile size and 5 and for merged
-/// `--tile` parts (the samples do not depend on how the image is split).
+/// Bit-identical for 1 and 2 threads, for the default Lightcuts block size and 5 and for merged
+/// `--part` parts (the samples do not depend on how the image is split).
 #[test]
 fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
     let s = setup(23, 500, 4);
@@ -151,9 +151,9 @@ fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
     let one = run(&s, &settings, None).0;
     assert_eq!(bits(&one), one_bits);
     assert!(one.mean().length() > 0.0, "black image");
-    settings.tile = 5;
+    settings.block = 5;
     let small = run(&s, &settings, None).0;
-    assert_eq!(bits(&one), bits(&small), "default tile vs 5");
+    assert_eq!(bits(&one), bits(&small), "default block vs 5");
     for n in [3, 4] {
         let mut merged = Film::new(one.width, one.height);
         for k in 0..n {

@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
-# One part of an image per array task: task K of an array 0..N-1 renders `--tile K/N`.
+# One part of an image per array task: task K of an array 0..N-1 renders `--part K/N`.
 #
 #   sbatch --array=0-3 render-array.sbatch SCENE OUT_DIR [manylight render options...]
 #
-# writes OUT_DIR/part_K.exr; merge them with merge.sbatch (see submit-tiles.sh, which
+# writes OUT_DIR/part_K.exr; merge them with merge.sbatch (see submit-parts.sh, which
 # also chains prepare → array → merge with --dependency=afterok). Environment:
 #   MANYLIGHT  the binary (default: manylight on PATH)
 #   PREP       a `manylight prepare` file to reuse (render --load-prep)
-#SBATCH --job-name=manylight-tile
+#SBATCH --job-name=manylight-part
 #SBATCH --cpus-per-task=1
-#SBATCH --output=manylight-tile-%A_%a.out
+#SBATCH --output=manylight-part-%A_%a.out
 set -euo pipefail
 if [ $# -lt 2 ]; then
   echo "usage: sbatch --array=0-(N-1) $0 SCENE OUT_DIR [render options...]" >&2
@@ -27,5 +27,5 @@ prep=()
 if [ -n "${PREP:-}" ]; then prep=(--load-prep "$PREP"); fi
 mkdir -p "$out_dir"
 exec "${MANYLIGHT:-manylight}" --threads "${SLURM_CPUS_PER_TASK:-1}" render "$scene" \
-  --tile "$k/$n" "${prep[@]}" "$@" --quiet --stats "$out_dir/part_$k.json" \
+  --part "$k/$n" "${prep[@]}" "$@" --quiet --stats "$out_dir/part_$k.json" \
   --out "$out_dir/part_$k.exr"

@@ -107,7 +107,7 @@ log "cluster up after $(($(date +%s) - start)) s: $(sinfo -h -o '%N %c CPUs %m M
 scene=$repo/scenes/cornell_mcguire/scene.toml
 opts=(--width 48 --height 32 --vpls 2000 --method "$method")
 merge_job=$(MANYLIGHT=$bin SBATCH_ARGS="--export=ALL,MANYLIGHT=$bin" \
-  "$repo/scripts/slurm/submit-tiles.sh" 4 "$scene" "$work/out" "${opts[@]}")
+  "$repo/scripts/slurm/submit-parts.sh" 4 "$scene" "$work/out" "${opts[@]}")
 # Finished jobs leave squeue; wait until the merge job has.
 while squeue -h -j "$merge_job" 2>/dev/null | grep -q .; do
   if [ "$(date +%s)" -ge "$deadline" ]; then

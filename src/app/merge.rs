@@ -33,7 +33,7 @@ pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
     if let Some(first) = parts.first() {
         memory::check_for(&e, "this merge", first)?;
     }
-    let (merged, meta) = crate::tile::merge(parts)?;
+    let (merged, meta) = crate::part::merge(parts)?;
     film::stage_exr(&mut files, out, &merged, &meta)?;
     if let Some(p) = png {
         film::stage_png(&mut files, p, &merged, 0.0)?;

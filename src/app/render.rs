@@ -59,8 +59,8 @@ pub struct RenderJob<'a> {
     args: &'a RenderArgs,
     scene: Scene,
     cfg: RenderConfig,
-    /// `(K, N)` of `--tile K/N`.
-    tile: Option<(usize, usize)>,
+    /// `(K, N)` of `--part K/N`.
+    part: Option<(usize, usize)>,
     png: Option<PathBuf>,
     files: Outputs,
 }
@@ -90,14 +90,14 @@ impl<'a> RenderJob<'a> {
                 )));
             }
         }
-        let tile = a
-            .tile
+        let part = a
+            .part
             .as_deref()
-            .map(|t| crate::tile::parse_tile(t, scene.camera.height))
+            .map(|t| crate::part::parse_part(t, scene.camera.height))
             .transpose()?;
-        if tile.is_some() && (a.cut_image.is_some() || a.bound_image.is_some()) {
+        if part.is_some() && (a.cut_image.is_some() || a.bound_image.is_some()) {
             return Err(Error::Usage(
-                "--cut-image and --bound-image cannot be combined with --tile".into(),
+                "--cut-image and --bound-image cannot be combined with --part".into(),
             ));
         }
         let (w, h) = (scene.camera.width, scene.camera.height);
@@ -108,7 +108,7 @@ impl<'a> RenderJob<'a> {
             spp: scene.spp,
             load_vpls: a.load_vpls.clone(),
             load_prep: a.load_prep.clone(),
-            region: tile.map(|(k, n)| crate::tile::partition(w, h, k, n)),
+            region: part.map(|(k, n)| crate::part::partition(w, h, k, n)),
         };
         let png = a
             .png
@@ -133,7 +133,7 @@ impl<'a> RenderJob<'a> {
             args: a,
             scene,
             cfg,
-            tile,
+            part,
             png,
             files,
         })
@@ -151,7 +151,7 @@ impl<'a> RenderJob<'a> {
         ));
         let out = render::render(scene, &self.cfg, &pb)?;
         pb.finish_and_clear();
-        let report = RenderReport::new(scene, &self.cfg, &out, a.tile.clone());
+        let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone());
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
         film::stage_exr(files, &a.out, &out.film, &meta)?;
@@ -199,10 +199,10 @@ impl<'a> RenderJob<'a> {
     /// The EXR metadata: the report's keys, plus what decides the pixel values (so that
     /// `merge` can refuse parts of other renders) and a part's region.
     fn metadata(&self, report: &RenderReport, out: &RenderOutput) -> Vec<(String, String)> {
-        use crate::tile::keys;
+        use crate::part::keys;
         let (scene, cfg) = (&self.scene, &self.cfg);
         let mut meta = report.exr_metadata();
-        let config = crate::tile::Fnv::default()
+        let config = crate::part::Fnv::default()
             .str(cfg.settings.method().name)
             .str(&cfg.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
@@ -218,9 +218,9 @@ impl<'a> RenderJob<'a> {
             format!("{:016x}", crate::prep::vpl_hash(&out.lights)),
         ));
         meta.push((keys::CONFIG.into(), config));
-        if let (Some((k, n)), Some(r)) = (self.tile, cfg.region) {
+        if let (Some((k, n)), Some(r)) = (self.part, cfg.region) {
             let size = (scene.camera.width, scene.camera.height);
-            meta.extend(crate::tile::part_metadata(r, k, n, size));
+            meta.extend(crate::part::part_metadata(r, k, n, size));
         }
         meta
     }

@@ -1,5 +1,5 @@
 //! Keyed random numbers: a stream is a pure function of `(seed, domain, index)`, so every
-//! pixel, sample and light path draws the same numbers whatever the thread count or tile
+//! pixel, sample and light path draws the same numbers whatever the thread count or block
 //! split (pbrt-v4 `samplers.h` hashes the pixel and sample index likewise).
 
 use rand::rngs::SmallRng;

@@ -29,12 +29,12 @@ pub struct Frame<'a> {
     pub lights: &'a LightSet,
     pub vis: &'a dyn Visibility,
     pub seed: u64,
-    /// The pixels whose values are wanted (`render --tile`); `None` = the whole image.
+    /// The pixels whose values are wanted (`render --part`); `None` = the whole image.
     /// The gather buffer stays whole, so global choices (matrix rows, slices, clusters)
     /// are those of the full render. A solver may skip work whose pixels lie wholly
     /// outside the region and leave them black; the caller crops to the region
-    /// ([`crate::tile`]), so ignoring it is correct, only slower.
-    pub region: Option<crate::tile::Region>,
+    /// ([`crate::part`]), so ignoring it is correct, only slower.
+    pub region: Option<crate::part::Region>,
     /// Light trees of `lights` built beforehand (`manylight prepare --light-tree`), with the
     /// scene diagonal and seed a solver would use; `None` = build them when needed.
     pub light_trees: Option<&'a crate::light::tree::LightTrees>,
@@ -118,8 +118,8 @@ impl Frame<'_> {
     }
 }
 
-/// Square tiles of the image in scan order; a tile is the unit of parallel work.
-pub fn tiles(width: usize, height: usize, size: usize) -> Vec<(usize, usize, usize, usize)> {
+/// Square blocks of the image in scan order; a block is the unit of parallel work.
+pub fn blocks(width: usize, height: usize, size: usize) -> Vec<(usize, usize, usize, usize)> {
     let mut out = Vec::new();
     for y0 in (0..height).step_by(size) {
         for x0 in (0..width).step_by(size) {

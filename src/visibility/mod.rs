@@ -7,7 +7,7 @@
 //! * [`brute`] — every ray against every triangle, for tests on tiny scenes.
 //!
 //! Solvers call [`Visibility::occluded_batch`] with whole batches of segments (a refinement
-//! step of a tile, a matrix row or column), so there is one dynamic call per batch and
+//! step of a block, a matrix row or column), so there is one dynamic call per batch and
 //! never one per ray.
 //!
 //! Conventions shared by all backends (so they agree ray for ray):

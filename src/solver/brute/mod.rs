@@ -5,7 +5,7 @@
 //! every light in it lies behind the receiver's tangent plane or faces away from it — then
 //! each of its contributions is exactly zero, so the sum is unchanged.
 //!
-//! A tile is shaded chunk by chunk over all of its gather points (the chunk's lights stay
+//! A block is shaded chunk by chunk over all of its gather points (the chunk's lights stay
 //! in cache while the backend traces in between); for Lambertian receivers a chunk's
 //! geometric terms and shadow segments are computed in vectorisable lanes. Every non-zero
 //! contribution queues a shadow ray; the queue goes to the backend in batches of 1024.
@@ -20,7 +20,7 @@ pub mod method;
 
 pub use method::METHOD;
 
-use super::{tiles, Frame, Solver, SolverStats};
+use super::{blocks, Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::light::shading::ShadeCtx;
 use crate::light::{tree::merge_cones, tree::morton, OmniVpl, OrientedVpl};
@@ -249,22 +249,22 @@ impl Chunk {
 pub struct BruteForce {
     /// Shadow rays per backend call.
     pub batch: usize,
-    /// Tile edge in pixels.
-    pub tile: usize,
+    /// Block edge in pixels.
+    pub block: usize,
 }
 
 impl Default for BruteForce {
     fn default() -> Self {
         BruteForce {
             batch: 1024,
-            tile: 8,
+            block: 8,
         }
     }
 }
 
 /// Per-worker scratch: the pending batch of shadow rays and their contributions.
 ///
-/// A batch spans the gather points of a tile; each entry names its gather point's
+/// A batch spans the gather points of a block; each entry names its gather point's
 /// accumulator. Entries are added to it in queue order when the batch is traced, so a
 /// point's sum runs in light order whatever the batch boundaries are.
 pub struct Batch {
@@ -318,9 +318,9 @@ impl Batch {
 }
 
 impl BruteForce {
-    /// Queues the contributions of all lights to the gather points of a tile (exact: every
+    /// Queues the contributions of all lights to the gather points of a block (exact: every
     /// light with a non-zero unshadowed contribution gets a shadow ray). Loops run chunk by
-    /// chunk over all of the tile's points, so a chunk's lights stay in cache while the
+    /// chunk over all of the block's points, so a chunk's lights stay in cache while the
     /// backend traces in between; each point still sees its lights in the same order.
     fn shade_tile(
         &self,
@@ -421,8 +421,8 @@ impl BruteForce {
         }
     }
 
-    /// The shadow rays this solver traces for the whole image, in its order (tile by
-    /// tile in scan order): benchmarks replay them on the raw backend.
+    /// The shadow rays this solver traces for the whole image, in its order (block by
+    /// block in scan order): benchmarks replay them on the raw backend.
     pub fn collect_rays(&self, frame: &Frame<'_>) -> Vec<Ray> {
         /// Records rays instead of tracing them (everything unoccluded).
         struct Recorder(std::sync::Mutex<Vec<Ray>>);
@@ -450,7 +450,7 @@ impl BruteForce {
         let eps = frame.scene.ray_epsilon();
         let mut batch = Batch::new(self.batch);
         let mut evals = 0;
-        for (x0, y0, x1, y1) in tiles(g.width, g.height, self.tile) {
+        for (x0, y0, x1, y1) in blocks(g.width, g.height, self.block) {
             let mut ctxs = Vec::new();
             batch.acc.clear();
             for y in y0..y1 {
@@ -500,13 +500,13 @@ impl Solver for BruteForce {
         let (w, h) = (g.width, g.height);
         let eps = frame.scene.ray_epsilon();
         let clamp = frame.scene.vpl.clamp;
-        // Only the tiles that meet the wanted region (all of them without `--tile`).
-        let tile_list: Vec<_> = tiles(w, h, self.tile)
+        // Only the blocks that meet the wanted region (all of them without `--part`).
+        let block_list: Vec<_> = blocks(w, h, self.block)
             .into_iter()
             .filter(|&(x0, y0, x1, y1)| frame.wants(x0, y0, x1, y1))
             .collect();
         let sorted = Self::sorted(frame);
-        let results: Vec<(usize, Vec<Rgb>, SolverStats)> = tile_list
+        let results: Vec<(usize, Vec<Rgb>, SolverStats)> = block_list
             .par_iter()
             .enumerate()
             .map_init(
@@ -514,7 +514,7 @@ impl Solver for BruteForce {
                 |batch, (ti, &(x0, y0, x1, y1))| {
                     batch.shadow_rays = 0;
                     let mut evals = 0u64;
-                    // One accumulator per gather point of the tile, in pixel order.
+                    // One accumulator per gather point of the block, in pixel order.
                     batch.acc.clear();
                     let mut owners = Vec::new();
                     let mut ctxs = Vec::new();
@@ -555,7 +555,7 @@ impl Solver for BruteForce {
             .collect();
         let mut stats = SolverStats::default();
         for (ti, px, s) in results {
-            let (x0, y0, x1, _) = tile_list[ti];
+            let (x0, y0, x1, _) = block_list[ti];
             let tw = x1 - x0;
             for (k, c) in px.into_iter().enumerate() {
                 film.pixels[(y0 + k / tw) * w + x0 + k % tw] = c;

@@ -25,7 +25,7 @@
 //! Rows of the image are the unit of work: a row's gather points refine their cuts in
 //! lockstep, and each refinement step's new shadow rays go to the backend in one batch.
 //! Every gather point's cut depends only on that point, so the image is the same for any
-//! thread count or tile split.
+//! thread count or part split.
 
 use super::bounds::{emitter_cos_bound, point_cluster_bound, BoundCtx};
 use super::heap::CutHeap;
@@ -106,7 +106,7 @@ impl SpotTree {
 }
 
 /// Adds the spot lights' direct light to `film` (weighted like the solvers' gather
-/// points) for the image rows `rows` (a tile's band, or all of them). Returns the shadow
+/// points) for the image rows `rows` (a block's band, or all of them). Returns the shadow
 /// rays traced and the summed cut size over the gather points (spots per point when
 /// exact).
 pub fn add_direct(

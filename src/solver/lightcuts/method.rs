@@ -11,11 +11,11 @@ use crate::solver::Solver;
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Lightcuts")]
 pub struct LightcutsArgs {
-    /// Edge in pixels of the tiles whose gather points refine their cuts in lockstep, one
-    /// shadow-ray batch per refinement step. Small tiles keep the cuts in flight in cache;
+    /// Edge in pixels of the blocks whose gather points refine their cuts in lockstep, one
+    /// shadow-ray batch per refinement step. Small blocks keep the cuts in flight in cache;
     /// the image does not depend on it.
-    #[arg(long, default_value_t = LightcutsSettings::default().tile, value_name = "PIXELS")]
-    pub cut_tile: usize,
+    #[arg(long, default_value_t = LightcutsSettings::default().block, value_name = "PIXELS", alias = "cut-tile")]
+    pub cut_block: usize,
     /// Reconstruction cuts (Walter et al. 2005): full cuts only at sparse image samples
     /// (corners of blocks, subdivided at geometric discontinuities); every other gather
     /// point reuses their cuts and visibility, tracing shadow rays only where the samples
@@ -74,13 +74,13 @@ fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
             "--recon-spacing, --recon-min-block and --recon-reach need --reconstruct".into(),
         );
     }
-    if lc.cut_tile == 0 {
-        return Err("--cut-tile must be at least 1".into());
+    if lc.cut_block == 0 {
+        return Err("--cut-block must be at least 1".into());
     }
     Ok(Box::new(LightcutsSettings {
         error,
         max_cut,
-        tile: lc.cut_tile,
+        block: lc.cut_block,
         reconstruct: lc.reconstruct.then_some(ReconstructSettings {
             spacing: lc.recon_spacing,
             min_block: lc.recon_min_block,

@@ -11,7 +11,7 @@
 //! shares its parent's representative and reuses its visibility, so each refinement costs
 //! one shadow ray.
 //!
-//! Batched visibility: the gather points of a tile refine in lockstep; each step collects
+//! Batched visibility: the gather points of a block refine in lockstep; each step collects
 //! every point's new shadow ray into one batch for [`crate::visibility::Visibility::occluded_batch`].
 
 pub mod method;
@@ -21,7 +21,7 @@ pub use method::METHOD;
 
 use super::cut::heap::CutHeap;
 use super::cut::{bounds, frame_trees, magnitude, Target, Trees};
-use super::{tiles, Frame, Solver, SolverStats};
+use super::{blocks, Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::light::shading::ShadeCtx;
 use crate::light::tree::LightTrees;
@@ -39,8 +39,8 @@ pub struct LightcutsSettings {
     pub error: f32,
     /// Maximum cut size (paper: 1000).
     pub max_cut: u32,
-    /// Tile edge in pixels; a tile's gather points refine in lockstep.
-    pub tile: usize,
+    /// Block edge in pixels; a block's gather points refine in lockstep.
+    pub block: usize,
     /// Reconstruction cuts (the paper's section on them; [`reconstruct`]): full cuts at sparse image
     /// samples only, cheap cuts elsewhere. `None` = a full cut at every gather point.
     pub reconstruct: Option<reconstruct::ReconstructSettings>,
@@ -51,7 +51,7 @@ impl Default for LightcutsSettings {
         LightcutsSettings {
             error: 0.02,
             max_cut: 1000,
-            tile: 4,
+            block: 4,
             reconstruct: None,
         }
     }
@@ -185,7 +185,7 @@ struct Pending {
     estimate: Rgb,
 }
 
-/// Per-worker scratch, reused across tiles.
+/// Per-worker scratch, reused across blocks.
 struct Scratch {
     cuts: Vec<Cut>,
     ctxs: Vec<(ShadeCtx, bounds::BoundCtx)>,
@@ -357,8 +357,8 @@ impl Lightcuts {
         b.rays.clear();
     }
 
-    /// Renders one tile's gather points; returns their radiance (weighted) and cut sizes.
-    fn tile(
+    /// Renders one block's gather points; returns their radiance (weighted) and cut sizes.
+    fn block(
         &self,
         frame: &Frame<'_>,
         trees: &Trees<'_>,
@@ -516,14 +516,14 @@ impl Solver for Lightcuts {
         }
         let g = frame.gather;
         let (w, h) = (g.width, g.height);
-        // Only the tiles that meet the wanted region (all of them without `--tile`).
-        let tile_list: Vec<_> = tiles(w, h, self.settings.tile)
+        // Only the blocks that meet the wanted region (all of them without `--part`).
+        let block_list: Vec<_> = blocks(w, h, self.settings.block)
             .into_iter()
             .filter(|&(x0, y0, x1, y1)| frame.wants(x0, y0, x1, y1))
             .collect();
         let max_cut = self.settings.max_cut.max(1);
-        type TileOut = (usize, Vec<(glam::Vec3, f32, f32)>, SolverStats, u64, u64);
-        let results: Vec<TileOut> = tile_list
+        type BlockOut = (usize, Vec<(glam::Vec3, f32, f32)>, SolverStats, u64, u64);
+        let results: Vec<BlockOut> = block_list
             .par_iter()
             .enumerate()
             .map_init(Scratch::new, |sc, (ti, &(x0, y0, x1, y1))| {
@@ -537,7 +537,7 @@ impl Solver for Lightcuts {
                     }
                 }
                 let mut stats = SolverStats::default();
-                self.tile(frame, &trees, &points, sc, &mut stats);
+                self.block(frame, &trees, &points, sc, &mut stats);
                 // Per pixel: radiance, cut size, error bound (sums over its points).
                 let tw = x1 - x0;
                 let mut px = vec![(glam::Vec3::ZERO, 0.0f32, 0.0f32); tw * (y1 - y0)];
@@ -565,7 +565,7 @@ impl Solver for Lightcuts {
         let mut bound_img = vec![0.0f32; w * h];
         let (mut cut_sum, mut capped) = (0u64, 0u64);
         for (ti, px, s, cs, cp) in results {
-            let (x0, y0, x1, _) = tile_list[ti];
+            let (x0, y0, x1, _) = block_list[ti];
             let tw = x1 - x0;
             for (k, (c, size, bound)) in px.into_iter().enumerate() {
                 let p = (y0 + k / tw) * w + x0 + k % tw;

@@ -10,7 +10,7 @@
 //! not compatible with all four corners, down to `min_block` pixels; new corners get their
 //! own samples. The blocks start from a fixed grid of the whole image, and a block's
 //! decisions use only its own corners and gather points, so the samples are the same for
-//! any tile split or thread count (the region of `render --tile` only skips blocks that
+//! any part split or thread count (the region of `render --part` only skips blocks that
 //! lie wholly outside it).
 //!
 //! **Reconstruction cut** of a gather point `x`, from the four corners of its pixel's block
@@ -69,7 +69,7 @@
 //! step), not by the image; a smooth node is shaded by its own representative at `x`
 //! rather than by interpolating the samples' shaded values (the representative's terms
 //! are exact at `x`, only its visibility is inferred); rule 3 bounds the error at `x`
-//! independently of the samples. The shadow rays of a tile's reconstruction cuts form one
+//! independently of the samples. The shadow rays of a block's reconstruction cuts form one
 //! batch for [`crate::visibility::Visibility::occluded_batch`]; the samples' full cuts and
 //! the fall-back full cuts refine in lockstep as in [`super::Lightcuts`].
 
@@ -79,7 +79,7 @@ use crate::gather::{self, GatherPoint};
 use crate::light::shading::ShadeCtx;
 use crate::light::tree::LightNode;
 use crate::solver::cut::Trees;
-use crate::solver::{tiles, Frame, SolverStats};
+use crate::solver::{blocks, Frame, SolverStats};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -321,7 +321,7 @@ fn sample_cuts(
             sc.b.finished.clear();
             let pts: Vec<(usize, GatherPoint)> = chunk.iter().map(|g| (0, *g)).collect();
             let mut st = SolverStats::default();
-            lc.tile(frame, trees, &pts, sc, &mut st);
+            lc.block(frame, trees, &pts, sc, &mut st);
             let mut per: Vec<Vec<(u8, u32, bool)>> = vec![Vec::new(); chunk.len()];
             for &(c, t, n, v) in &sc.b.finished {
                 per[c as usize].push((t, n, v));
@@ -649,12 +649,12 @@ pub(super) fn render(
     let max_cut = lc.settings.max_cut.max(1);
     let wanted = frame.wanted_points();
     let reach = Reach::new(&frame.scene.camera, rs.reach);
-    let tile_list: Vec<_> = tiles(w, h, lc.settings.tile)
+    let block_list: Vec<_> = blocks(w, h, lc.settings.block)
         .into_iter()
         .filter(|&(x0, y0, x1, y1)| frame.wants(x0, y0, x1, y1))
         .collect();
-    /// Per tile: pixels (radiance, cut size, bound), stats, counters.
-    struct TileOut {
+    /// Per block: pixels (radiance, cut size, bound), stats, counters.
+    struct BlockOut {
         px: Vec<(Vec3, f32, f32)>,
         stats: SolverStats,
         counts: Counts,
@@ -664,7 +664,7 @@ pub(super) fn render(
         cut_sum: u64,
         capped: u64,
     }
-    let results: Vec<TileOut> = tile_list
+    let results: Vec<BlockOut> = block_list
         .par_iter()
         .map_init(
             || ReconScratch {
@@ -683,7 +683,7 @@ pub(super) fn render(
                 let may_infer = !frame.scene.has_motion();
                 let mut stats = SolverStats::default();
                 let mut counts = Counts::default();
-                // Per gather point of the tile: pixel, value, cut size, bound.
+                // Per gather point of the block: pixel, value, cut size, bound.
                 let mut vals: Vec<(usize, f32, DVec3, u32, f32)> = Vec::new();
                 let mut full: Vec<(usize, GatherPoint)> = Vec::new();
                 let mut full_slot: Vec<usize> = Vec::new();
@@ -739,7 +739,7 @@ pub(super) fn render(
                         }
                     }
                 }
-                // One batch for the tile's reconstruction cuts.
+                // One batch for the block's reconstruction cuts.
                 let n = sc.rays.len();
                 if n > 0 {
                     if sc.occluded.len() < n {
@@ -756,7 +756,7 @@ pub(super) fn render(
                 let recon_rays = n as u64;
                 // Gather points without four compatible samples: ordinary lightcuts.
                 if !full.is_empty() {
-                    lc.tile(frame, trees, &full, &mut sc.lc, &mut stats);
+                    lc.block(frame, trees, &full, &mut sc.lc, &mut stats);
                     for (k, &slot) in full_slot.iter().enumerate() {
                         let cut = &sc.lc.cuts[k];
                         vals[slot].2 = cut.total;
@@ -782,7 +782,7 @@ pub(super) fn render(
                     v.0 = (acc[local] + g.emitted[p].as_dvec3()).as_vec3();
                 }
                 frame.progress.inc(px.len() as u64);
-                TileOut {
+                BlockOut {
                     px,
                     stats,
                     counts,
@@ -803,7 +803,7 @@ pub(super) fn render(
     let (mut recon_points, mut full_points, mut recon_rays, mut cut_sum, mut capped) =
         (0u64, 0u64, 0u64, 0u64, 0u64);
     for (ti, r) in results.into_iter().enumerate() {
-        let (x0, y0, x1, _) = tile_list[ti];
+        let (x0, y0, x1, _) = block_list[ti];
         let tw = x1 - x0;
         for (k, (c, size, bound)) in r.px.into_iter().enumerate() {
             let p = (y0 + k / tw) * w + x0 + k % tw;

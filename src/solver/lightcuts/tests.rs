@@ -290,7 +290,7 @@ fn final_cuts_keep_the_stopping_rule_with_parked_nodes() {
     let mut stats = SolverStats::default();
     let (mut nodes, mut parked, mut unparked, mut capped) = (0usize, 0usize, 0u32, 0usize);
     for chunk in points.chunks(16) {
-        lc.tile(&frame, &trees, chunk, &mut sc, &mut stats);
+        lc.block(&frame, &trees, chunk, &mut sc, &mut stats);
         for (k, cut) in sc.cuts.iter().take(chunk.len()).enumerate() {
             parked += cut.parked.len();
             unparked += cut.unparked;

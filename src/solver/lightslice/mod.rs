@@ -271,7 +271,7 @@ impl Solver for LightSlice {
         let eps = frame.scene.ray_epsilon();
         let clamp = frame.scene.vpl.clamp;
         let budget = s.columns.max(global.len());
-        // Slices without a wanted gather point (`--tile`) are skipped and stay black.
+        // Slices without a wanted gather point (`--part`) are skipped and stay black.
         let wanted = frame.wanted_points();
         let results: Vec<SliceResult> = slices
             .par_iter()

@@ -26,7 +26,7 @@ use crate::math::{domain, key, Rgb};
 use glam::Vec3;
 use std::f32::consts::PI;
 
-/// A gather-tree node (72 bytes). Leaves have `left == NONE`; `rep` indexes the tile's
+/// A gather-tree node (72 bytes). Leaves have `left == NONE`; `rep` indexes the block's
 /// gather-point array.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,7 +91,7 @@ impl GatherNode {
 }
 
 /// Builds the gather tree of one pixel's points (`points`, whose first element has index
-/// `base` in the tile's point array) into `nodes`, using `idx` as scratch; returns the
+/// `base` in the block's point array) into `nodes`, using `idx` as scratch; returns the
 /// root's index in `nodes`, or `None` for a pixel without points. `pixel` and `seed` key
 /// the representative choices (stream `(seed, MDLC, pixel·2²⁴ + node)`).
 pub fn build(

@@ -28,10 +28,10 @@
 //! of either split shares its parent's representative pair and reuses its visibility, so
 //! each refinement costs at most one shadow ray.
 //!
-//! Batched visibility: the pixels of a tile refine in lockstep, one pair per pixel per
+//! Batched visibility: the pixels of a block refine in lockstep, one pair per pixel per
 //! step, and each step's new shadow rays go to the backend as one batch. Everything a
 //! pixel computes depends only on its own points and keyed random streams, so images are
-//! bit-identical for any thread count or tile split.
+//! bit-identical for any thread count or part split.
 
 pub mod bounds;
 pub mod gather_tree;
@@ -42,7 +42,7 @@ pub use method::METHOD;
 use super::cut::bounds::BoundCtx;
 use super::cut::heap::CutHeap;
 use super::cut::{frame_trees, magnitude, Trees};
-use super::{tiles, Frame, Solver, SolverStats};
+use super::{blocks, Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::light::shading::ShadeCtx;
 use crate::light::tree::{Kind, LightNode};
@@ -61,8 +61,8 @@ pub struct MdlcSettings {
     pub error: f32,
     /// Maximum cut size (pairs) per pixel.
     pub max_cut: u32,
-    /// Tile edge in pixels; a tile's pixels refine in lockstep.
-    pub tile: usize,
+    /// Block edge in pixels; a block's pixels refine in lockstep.
+    pub block: usize,
     /// Draw a pair's gather representative per (gather cluster, light representative)
     /// instead of once per gather cluster (see the module notes); `false` is the plain
     /// scheme, kept to measure the difference.
@@ -74,7 +74,7 @@ impl Default for MdlcSettings {
         MdlcSettings {
             error: 0.02,
             max_cut: 4000,
-            tile: 16,
+            block: 16,
             pair_representatives: true,
         }
     }
@@ -87,18 +87,18 @@ pub struct Mdlc {
 }
 
 /// Bytes of the per-worker scratch over a render of `points` gather points: each worker
-/// holds one tile's gather trees (two nodes per point), shading contexts and cuts (up to
-/// `max_cut` pairs per pixel). Assumes at most 256 points per pixel within a tile (more
+/// holds one block's gather trees (two nodes per point), shading contexts and cuts (up to
+/// `max_cut` pairs per pixel). Assumes at most 256 points per pixel within a block (more
 /// points per pixel scale the first part).
 pub fn scratch_bytes(points: u64, settings: &MdlcSettings) -> u64 {
     use std::mem::size_of;
     let workers = rayon::current_num_threads() as u64;
-    let tile_px = (settings.tile.max(1) as u64).pow(2);
-    let held = points.min(workers.saturating_mul(tile_px).saturating_mul(256));
+    let block_px = (settings.block.max(1) as u64).pow(2);
+    let held = points.min(workers.saturating_mul(block_px).saturating_mul(256));
     let per_point = (2 * size_of::<GatherNode>() + size_of::<(ShadeCtx, BoundCtx)>()) as u64;
     let per_pair = (size_of::<Entry>() + size_of::<u64>() + size_of::<u32>()) as u64;
     let cuts = workers
-        .saturating_mul(tile_px)
+        .saturating_mul(block_px)
         .saturating_mul(u64::from(settings.max_cut))
         .saturating_mul(per_pair);
     held.saturating_mul(per_point).saturating_add(cuts)
@@ -108,18 +108,18 @@ pub fn scratch_bytes(points: u64, settings: &MdlcSettings) -> u64 {
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     bound: f32,
-    /// Gather node (index into the tile's gather nodes).
+    /// Gather node (index into the block's gather nodes).
     g: u32,
     /// Light node in tree `tree`.
     l: u32,
     tree: u8,
     visible: bool,
-    /// The pair's representative gather point (index into the tile's points).
+    /// The pair's representative gather point (index into the block's points).
     grep: u32,
     estimate: Rgb,
 }
 
-/// One pixel's gather tree within the tile's arrays.
+/// One pixel's gather tree within the block's arrays.
 #[derive(Clone, Copy)]
 struct PixelTree {
     root: Option<u32>,
@@ -187,12 +187,12 @@ struct Pending {
     ray: u32,
 }
 
-/// Per-worker scratch, reused across tiles.
+/// Per-worker scratch, reused across blocks.
 #[derive(Default)]
 struct Scratch {
     ctxs: Vec<(ShadeCtx, BoundCtx)>,
     nodes: Vec<GatherNode>,
-    /// Per pixel of the tile (row-major in the tile).
+    /// Per pixel of the block (row-major in the block).
     roots: Vec<PixelTree>,
     idx: Vec<u32>,
     cuts: Vec<Cut>,
@@ -370,7 +370,7 @@ impl Mdlc {
         sc.rays.clear();
     }
 
-    /// Refines the cuts of the tile's pixels (`sc.roots`) in lockstep.
+    /// Refines the cuts of the block's pixels (`sc.roots`) in lockstep.
     fn refine(
         &self,
         frame: &Frame<'_>,
@@ -474,9 +474,9 @@ impl Mdlc {
     }
 }
 
-/// What one tile returns: tile index, per pixel (radiance, cut size, bound sum), stats,
-/// and the tile's sums (cut sizes, capped pixels, gather points, pairs, tree-build s).
-struct TileOut {
+/// What one block returns: block index, per pixel (radiance, cut size, bound sum), stats,
+/// and the block's sums (cut sizes, capped pixels, gather points, pairs, tree-build s).
+struct BlockOut {
     index: usize,
     pixels: Vec<(Vec3, f32, f32)>,
     stats: SolverStats,
@@ -501,11 +501,11 @@ impl Solver for Mdlc {
         let (w, h) = (g.width, g.height);
         let eps = frame.scene.ray_epsilon();
         let max_cut = self.settings.max_cut.max(1);
-        let tile_list: Vec<_> = tiles(w, h, self.settings.tile.max(1))
+        let block_list: Vec<_> = blocks(w, h, self.settings.block.max(1))
             .into_iter()
             .filter(|&(x0, y0, x1, y1)| frame.wants(x0, y0, x1, y1))
             .collect();
-        let results: Vec<TileOut> = tile_list
+        let results: Vec<BlockOut> = block_list
             .par_iter()
             .enumerate()
             .map_init(Scratch::default, |sc, (index, &(x0, y0, x1, y1))| {
@@ -561,7 +561,7 @@ impl Solver for Mdlc {
                     stats.light_evals += u64::from(cut.evals);
                 }
                 frame.progress.inc(pixels.len() as u64);
-                TileOut {
+                BlockOut {
                     index,
                     pixels,
                     stats,
@@ -579,7 +579,7 @@ impl Solver for Mdlc {
         let (mut cut_sum, mut capped, mut points, mut pairs, mut build_s) = (0, 0, 0, 0.0, 0.0);
         let mut npx = 0usize;
         for t in results {
-            let (x0, y0, x1, _) = tile_list[t.index];
+            let (x0, y0, x1, _) = block_list[t.index];
             let tw = x1 - x0;
             npx += t.pixels.len();
             for (k, (c, size, bound)) in t.pixels.into_iter().enumerate() {

@@ -175,7 +175,7 @@ impl Solver for Mrcs {
         let eps = frame.scene.ray_epsilon();
         let clamp = frame.scene.vpl.clamp;
         let block = s.block.max(1);
-        // Blocks without a wanted gather point (`--tile`) are skipped and stay black.
+        // Blocks without a wanted gather point (`--part`) are skipped and stay black.
         let wanted = frame.wanted_points();
         let starts: Vec<usize> = (0..g.points.len()).step_by(block).collect();
         let done: Vec<(Vec<DVec3>, Phase)> = starts

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # prepare → N-task array render → merge, chained with --dependency=afterok.
 #
-#   scripts/slurm/submit-tiles.sh N SCENE OUT_DIR [render options...]
+#   scripts/slurm/submit-parts.sh N SCENE OUT_DIR [render options...]
 #
 # Scene options that decide the VPLs (--vpls, --bounces, --clamp, --vpl-distribution,
 # --seed, --width, --height) go to prepare as well; more prepare options (--light-tree

@@ -1,11 +1,11 @@
 //! Rendering one image in parts on several machines: a deterministic partition of the
-//! image into row bands (`render --tile K/N`), partial EXRs that record which part they
+//! image into row bands (`render --part K/N`), partial EXRs that record which part they
 //! are and what made them, and [`merge`], which assembles the parts and refuses any that
 //! do not belong together.
 //!
 //! Why the parts are bit-identical to a single render: gather points and every solver's
 //! random streams are keyed by (seed, pixel, sample) or by global indices,
-//! never by the thread or the tile. Each task computes the same global state as the
+//! never by the thread or the part. Each task computes the same global state as the
 //! full render (the gather buffer of the whole image, the matrix methods' rows, slices and
 //! clusters) and writes only the pixels of its [`Region`]; solvers may skip work whose
 //! output lies wholly outside it ([`crate::solver::Frame::region`]), and whatever they
@@ -57,7 +57,7 @@ impl Region {
 /// Part `k` (0-based) of `n` of a `width × height` image: the row band
 /// `[k·h/n, (k+1)·h/n)` over the full width. Row bands (rather than square tiles) keep the
 /// partition trivial to check and balance well when `n` divides the height; with
-/// `n > height` some parts are empty, which [`parse_tile`] refuses.
+/// `n > height` some parts are empty, which [`parse_part`] refuses.
 pub fn partition(width: usize, height: usize, k: usize, n: usize) -> Region {
     let n = n.max(1);
     Region {
@@ -70,8 +70,8 @@ pub fn partition(width: usize, height: usize, k: usize, n: usize) -> Region {
 
 /// Parses `K/N` (0 ≤ K < N, as Slurm's `--array=0-(N-1)` numbers tasks) and checks that
 /// every part of an image `height` rows high gets at least one row.
-pub fn parse_tile(text: &str, height: usize) -> Result<(usize, usize)> {
-    let bad = |why: String| Error::Usage(format!("--tile {text}: {why}"));
+pub fn parse_part(text: &str, height: usize) -> Result<(usize, usize)> {
+    let bad = |why: String| Error::Usage(format!("--part {text}: {why}"));
     let (k, n) = text
         .split_once('/')
         .ok_or_else(|| bad("expected K/N, e.g. 0/4".into()))?;
@@ -136,10 +136,10 @@ impl Fnv {
 
 /// Metadata names of a partial EXR (all under 32 bytes, see [`film::write_exr`]).
 pub mod keys {
-    pub const REGION: &str = "manylight.tile.region";
-    pub const K: &str = "manylight.tile.k";
-    pub const N: &str = "manylight.tile.n";
-    pub const FULL: &str = "manylight.tile.full";
+    pub const REGION: &str = "manylight.part.region";
+    pub const K: &str = "manylight.part.k";
+    pub const N: &str = "manylight.part.n";
+    pub const FULL: &str = "manylight.part.full";
     pub const SCENE_HASH: &str = "manylight.scene_hash";
     pub const VPL_HASH: &str = "manylight.vpl_hash";
     pub const CONFIG: &str = "manylight.config_hash";
@@ -216,7 +216,7 @@ fn read_part(path: &Path) -> Result<Part> {
     let field = |name: &str| {
         get(&meta, name).ok_or_else(|| {
             bad(format!(
-                "no `{name}` attribute (was it rendered with --tile K/N?)"
+                "no `{name}` attribute (was it rendered with --part K/N?)"
             ))
         })
     };
@@ -405,10 +405,10 @@ mod tests {
     }
 
     #[test]
-    fn parse_tile_refuses_bad_values() {
-        assert_eq!(parse_tile("3/4", 16).ok(), Some((3, 4)));
+    fn parse_part_refuses_bad_values() {
+        assert_eq!(parse_part("3/4", 16).ok(), Some((3, 4)));
         for bad in ["4/4", "1", "a/4", "0/0", "-1/4", "0/17"] {
-            assert!(parse_tile(bad, 16).is_err(), "{bad}");
+            assert!(parse_part(bad, 16).is_err(), "{bad}");
         }
     }
 

@@ -1,4 +1,4 @@
-//! `render --tile K/N` + `merge`: the merged image is bit-identical to a single render for
+//! `render --part K/N` + `merge`: the merged image is bit-identical to a single render for
 //! every solver (iterating `manylight::solver::METHODS`, so later solvers are covered);
 //! merge refuses parts that do not belong together; `prepare`/`--load-prep` reuse the VPLs
 //! (with the light trees, so Lightcuts' parts use the stored trees) and refuse a
@@ -9,12 +9,12 @@ use crate::common::*;
 use indicatif::ProgressBar;
 use manylight::film::Film;
 use manylight::gather;
+use manylight::part::{partition, Region};
 use manylight::render::{self, solve_region};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightslice::LightSliceSettings;
 use manylight::solver::mrcs::MrcsSettings;
 use manylight::solver::{Method, Settings};
-use manylight::tile::{partition, Region};
 
 /// The method's settings, smaller for the matrix methods.
 fn small_settings(method: &'static Method) -> Box<dyn Settings> {
@@ -51,7 +51,7 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
     };
     let path = repo().join("scenes/cornell_mcguire/scene.toml");
     let mut scene = Scene::load(&path, &ov).expect("scene");
-    // A spot light too: its direct light is added per tile band outside the solvers.
+    // A spot light too: its direct light is added per band outside the solvers.
     scene.spot_lights.push(manylight::scene::SpotLight {
         position: glam::Vec3::new(0.3, 1.8, 0.2),
         direction: glam::Vec3::new(-0.2, -1.0, -0.1).normalize(),
@@ -150,7 +150,7 @@ fn cli_tiles_prepare_merge_and_refusals() {
             "lightcuts",
             "--load-prep",
             "prep.bin",
-            "--tile",
+            "--part",
             k,
             "-o",
             out,
@@ -175,7 +175,7 @@ fn cli_tiles_prepare_merge_and_refusals() {
         "not a partial image",
     );
     ok(&with(&[
-        "--method", "brute", "--tile", "1/3", "-o", "b1.exr",
+        "--method", "brute", "--part", "1/3", "-o", "b1.exr",
     ]));
     refused(
         &["merge", "p0.exr", "b1.exr", "p2.exr", "-o", "bad.exr"],
@@ -186,7 +186,7 @@ fn cli_tiles_prepare_merge_and_refusals() {
         "lightcuts",
         "--seed",
         "7",
-        "--tile",
+        "--part",
         "1/3",
         "-o",
         "s1.exr",
@@ -196,7 +196,7 @@ fn cli_tiles_prepare_merge_and_refusals() {
         "manylight.seed",
     );
     refused(
-        &with(&["--tile", "3/3", "-o", "bad.exr"]),
+        &with(&["--part", "3/3", "-o", "bad.exr"]),
         "K must be in 0..3",
     );
     refused(
