@@ -5,7 +5,8 @@
 //! Colour is linear Rec. 709 / sRGB primaries with a D65 white point throughout; values are
 //! radiance in whatever unit the scene uses (W/(sr·m²) for physically based scenes).
 //!
-//! Every writer here replaces its output atomically (see [`write_atomic`]): a failed or
+//! Every writer here stages its output in [`crate::output::Outputs`], which replaces it
+//! atomically at commit: a failed or
 //! interrupted write never leaves a truncated image behind, and never destroys the file that
 //! was there before.
 

@@ -8,9 +8,13 @@
 //! Scene ──visibility::build(kind)──▶ Box<dyn Visibility>   (embree | bvh | brute)
 //! Scene + vis ──light::generate──▶ LightSet (omni / oriented / directional arrays)
 //! Scene + vis ──gather::trace──▶ GatherBuffer (gather points per pixel)
-//! SolverKind ──solver::make──▶ Box<dyn Solver> ──render(Frame)──▶ Film + SolverStats
-//! Film ──film::write_exr / write_png──▶ files (written to a temporary name, then renamed)
+//! solver::METHODS[name] ──flags → Settings──▶ Box<dyn Solver> ──render(Frame)──▶ Film + SolverStats
+//! Film + stats ──report::RenderReport──▶ out.exr (metadata) + PNG + stats JSON (output::Outputs, one commit)
 //! ```
+//!
+//! A method is a folder of [`solver`] plus a line of [`solver::METHODS`]; the cut methods
+//! share [`solver::cut`], the matrix methods [`solver::matrix`]. [`app`] holds the
+//! commands behind the binary's subcommands.
 //!
 //! [`part`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
 //! arrays: `scripts/slurm/`); [`mod@reference`] is an independent path tracer; [`memory`]
@@ -19,8 +23,8 @@
 //! [`sweep`] runs methods over their accuracy knobs on shared inputs and [`plot`] draws
 //! error against time; `manylight bench` ([`mod@bench`]) prints the benchmark table.
 //!
-//! Nothing below [`solver`] knows about the command line ([`cli`], `main.rs`); nothing in
-//! [`scene`] knows about solvers.
+//! Nothing below [`solver`] knows about the command line ([`cli`], [`app`]); nothing in
+//! [`scene`] or [`light`] imports from [`solver`].
 //!
 //! # Bibliography
 //!

@@ -227,7 +227,7 @@ fn render_estimate(pixels: u64, spp: u64, vpls: u64, settings: &dyn Settings) ->
 }
 
 /// The memory a render of `scene` with `cfg` needs: the scene's own
-/// ([`Scene::memory`]) and the render's ([`render_estimate`]).
+/// ([`Scene::memory`]) and the render's (`render_estimate`).
 pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Estimate {
     let vpls = match (&cfg.load_vpls, &cfg.load_prep) {
         // The loader checks the header against the file length, so the file bounds it

@@ -1,7 +1,7 @@
 //! Many-light solvers: each turns gather points and a [`LightSet`] into an image.
 //!
 //! The [`Solver`] trait is dispatched once per render, never per light; inside, solvers
-//! evaluate lights with the static helpers of [`shading`] and submit shadow rays in
+//! evaluate lights with the static helpers of [`crate::light::shading`] and submit shadow rays in
 //! batches through [`Visibility::occluded_batch`].
 
 pub mod brute;

@@ -2,7 +2,7 @@
 //! Complex Illumination", Eurographics 2012): localized, visibility-aware VPL sampling.
 //!
 //! 1. **Records** (§3.1): `records` gather points stratified over the image
-//!    ([`super::mrcs::sample_rows`]) are shaded against every light with visibility, one
+//!    ([`super::matrix::sample_rows`]) are shaded against every light with visibility, one
 //!    shadow-ray batch per record: a full matrix row.
 //! 2. **Distributions** (§3.2): per record, three sparse CDFs over the lights with a
 //!    non-zero weight — *full* (contribution with visibility), *unoccluded* (without
@@ -40,8 +40,7 @@ pub mod method;
 
 pub use method::METHOD;
 
-use super::matrix::{self, Lights, Phase};
-use super::mrcs::sample_rows;
+use super::matrix::{self, sample_rows, Lights, Phase};
 use super::{Frame, Solver, SolverStats};
 use crate::film::Film;
 use crate::light::shading::ShadeCtx;

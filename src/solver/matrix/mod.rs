@@ -22,9 +22,10 @@ pub mod cluster;
 pub mod args;
 
 use super::Frame;
+use crate::gather::GatherBuffer;
 use crate::light::shading::ShadeCtx;
 use crate::light::LightSet;
-use crate::math::Rgb;
+use crate::math::{key, keyed_rng, Rgb};
 use crate::visibility::Ray;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -333,4 +334,67 @@ pub fn resolve(frame: &Frame<'_>, acc: &[DVec3], film: &mut crate::film::Film) {
 #[inline]
 pub fn stream(stage: u64, index: u64) -> u64 {
     (stage << 56) ^ index
+}
+
+/// Stage tags of [`sample_rows`]' keyed streams (MRCS's numbers, kept so that its rows
+/// stay the same).
+const STAGE_ROW_CELL: u64 = 10;
+const STAGE_ROW: u64 = 11;
+const STAGE_ROW_FILL: u64 = 13;
+
+/// Up to `count` distinct gather points stratified over the image: a grid of about
+/// `count` cells (a random subset of them when the grid has more), in each a random
+/// pixel (up to 16 tries for one with a gather point) and a random gather point of it.
+/// Cells that miss (background) are made up by uniformly random gather points. All
+/// gather points when `count` reaches their number. Sorted by index.
+pub fn sample_rows(g: &GatherBuffer, count: usize, seed: u64, dom: u64) -> Vec<u32> {
+    let n = g.points.len();
+    if n == 0 || count == 0 {
+        return Vec::new();
+    }
+    if count >= n {
+        return (0..n as u32).collect();
+    }
+    let (w, h) = (g.width.max(1), g.height.max(1));
+    let gx = ((count as f64 * w as f64 / h as f64).sqrt().ceil() as usize).clamp(1, w);
+    let gy = count.div_ceil(gx).clamp(1, h);
+    let mut cells: Vec<(u64, usize)> = (0..gx * gy)
+        .map(|c| (key(seed, dom, stream(STAGE_ROW_CELL, c as u64)), c))
+        .collect();
+    if cells.len() > count {
+        cells.sort_unstable();
+        cells.truncate(count);
+        cells.sort_unstable_by_key(|&(_, c)| c);
+    }
+    let mut rows = Vec::with_capacity(cells.len());
+    for &(_, c) in &cells {
+        let (cx, cy) = (c % gx, c / gx);
+        let (x0, x1) = (cx * w / gx, (cx + 1) * w / gx);
+        let (y0, y1) = (cy * h / gy, (cy + 1) * h / gy);
+        let mut rng = keyed_rng(seed, dom, stream(STAGE_ROW, c as u64));
+        for _ in 0..16 {
+            let x = x0 + (rng.next_u64() % (x1 - x0).max(1) as u64) as usize;
+            let y = y0 + (rng.next_u64() % (y1 - y0).max(1) as u64) as usize;
+            let p = (y * g.width + x).min(g.pixels() - 1);
+            let (a, b) = (g.pixel_start[p], g.pixel_start[p + 1]);
+            if b > a {
+                rows.push(a + (rng.next_u64() % u64::from(b - a)) as u32);
+                break;
+            }
+        }
+    }
+    rows.sort_unstable();
+    rows.dedup();
+    // Cells without gather points (background) or duplicate picks: fill up with random
+    // gather points, so the row count is `count` whenever there are that many points.
+    let mut rng = keyed_rng(seed, dom, stream(STAGE_ROW_FILL, 0));
+    let mut tries = 0;
+    while rows.len() < count && tries < 64 * count {
+        tries += 1;
+        let i = (rng.next_u64() % n as u64) as u32;
+        if let Err(at) = rows.binary_search(&i) {
+            rows.insert(at, i);
+        }
+    }
+    rows
 }
