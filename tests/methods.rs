@@ -91,12 +91,6 @@ impl Settings for Toy {
     fn set_knob(&mut self, value: f64) {
         self.gain = value as f32;
     }
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
 }
 
 impl Solver for Toy {

@@ -74,7 +74,7 @@ pub struct Method {
     /// Settings from parsed flags (absent ones keep their defaults), validated; the error
     /// names the flag.
     pub from_args: fn(&ArgMatches) -> Result<Box<dyn Settings>, String>,
-    /// Settings read back from [`Settings::to_json`].
+    /// Settings read back from [`SettingsData::to_json`].
     pub from_json: fn(serde_json::Value) -> Result<Box<dyn Settings>, String>,
     pub knob: Option<Knob>,
 }
@@ -99,8 +99,26 @@ impl PartialEq for Method {
 
 impl Eq for Method {}
 
+/// What a settings type gets from being serialisable and cloneable (a blanket impl: no
+/// method writes these).
+pub trait SettingsData {
+    /// The settings as JSON (the stats file and the partial images' configuration).
+    fn to_json(&self) -> serde_json::Value;
+    fn boxed(&self) -> Box<dyn Settings>;
+}
+
+impl<T: Settings + serde::Serialize + Clone + 'static> SettingsData for T {
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+
+    fn boxed(&self) -> Box<dyn Settings> {
+        Box::new(self.clone())
+    }
+}
+
 /// A method's validated settings: they know their method and build its solver.
-pub trait Settings: fmt::Debug + Send + Sync {
+pub trait Settings: SettingsData + fmt::Debug + Send + Sync {
     fn method(&self) -> &'static Method;
     fn solver(&self) -> Box<dyn Solver>;
     /// Bytes of the method's own structures over `lights` VPLs and `points` gather points
@@ -110,9 +128,6 @@ pub trait Settings: fmt::Debug + Send + Sync {
     }
     /// Sets the accuracy knob to `value` (one [`Knob::valid`] accepts).
     fn set_knob(&mut self, _value: f64) {}
-    /// The settings as JSON (the stats file and the partial images' configuration).
-    fn to_json(&self) -> serde_json::Value;
-    fn boxed(&self) -> Box<dyn Settings>;
     /// The per-pixel images the solver reports in [`super::SolverStats::images`], with
     /// the value a false-colour PNG maps to full scale.
     fn images(&self) -> Vec<(&'static str, f32)> {
@@ -139,11 +154,6 @@ where
     serde_json::from_value::<T>(value)
         .map(|s| Box::new(s) as Box<dyn Settings>)
         .map_err(|e| e.to_string())
-}
-
-/// [`Settings::to_json`] for a serialisable settings type.
-pub fn to_json<T: serde::Serialize>(settings: &T) -> serde_json::Value {
-    serde_json::to_value(settings).unwrap_or(serde_json::Value::Null)
 }
 
 /// Reads the clap `Args` type `A` out of `m` (absent flags keep their defaults).

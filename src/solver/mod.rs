@@ -20,7 +20,9 @@ use crate::light::LightSet;
 use crate::scene::Scene;
 use crate::visibility::Visibility;
 use indicatif::ProgressBar;
-pub use method::{Apply, Flags, Knob, Method, MethodArgs, MethodParser, Settings, Table};
+pub use method::{
+    Apply, Flags, Knob, Method, MethodArgs, MethodParser, Settings, SettingsData, Table,
+};
 
 /// Everything a solver reads during one render.
 pub struct Frame<'a> {

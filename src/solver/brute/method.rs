@@ -31,14 +31,6 @@ impl Settings for BruteForce {
         Box::new(*self)
     }
 
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
-
     /// The reference sums every spot at every point too.
     fn default_spot(&self) -> SpotMode {
         SpotMode::Exact

@@ -82,12 +82,4 @@ impl Settings for IcSettings {
     fn set_knob(&mut self, value: f64) {
         self.samples = value as usize;
     }
-
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
 }

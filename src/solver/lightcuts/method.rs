@@ -106,14 +106,6 @@ impl Settings for LightcutsSettings {
         self.error = value as f32;
     }
 
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
-
     fn images(&self) -> Vec<(&'static str, f32)> {
         vec![("cut_size", self.max_cut as f32), ("error_bound", 1.0)]
     }

@@ -85,12 +85,4 @@ impl Settings for LightSliceSettings {
         self.columns = value as usize;
         self.global_columns = (value as usize / 3).max(1);
     }
-
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
 }

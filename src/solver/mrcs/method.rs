@@ -55,12 +55,4 @@ impl Settings for MrcsSettings {
     fn set_knob(&mut self, value: f64) {
         self.columns = value as usize;
     }
-
-    fn to_json(&self) -> serde_json::Value {
-        method::to_json(self)
-    }
-
-    fn boxed(&self) -> Box<dyn Settings> {
-        Box::new(*self)
-    }
 }
