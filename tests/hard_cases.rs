@@ -32,8 +32,9 @@ fn energy_tolerance(method: &'static Method) -> f64 {
         // Unbiased sampling of cluster representatives: the mean is right on average,
         // one render may be off by its sampling error.
         "mrcs" | "lightslice" => 0.25,
-        // Unbiased Monte Carlo over the VPLs, 16 samples per gather point.
-        "importance-caching" => 0.25,
+        // Unbiased Monte Carlo over the VPLs, 16 samples per gather point; one light per
+        // node of a 32-node cut.
+        "importance-caching" | "stochastic-lightcuts" => 0.25,
         other => panic!("{other}: give the method a tolerance here"),
     }
 }

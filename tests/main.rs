@@ -22,5 +22,6 @@ mod parts;
 mod properties;
 mod reconstruct;
 mod solvers;
+mod stochastic;
 mod sweep;
 mod vpl_distribution;

@@ -40,6 +40,8 @@ pub mod domain {
     pub const MEDIUM_LIGHT: u64 = 22;
     /// Shutter times of camera samples (motion blur), keyed by pixel.
     pub const MOTION_TIME: u64 = 16;
+    /// Stochastic Lightcuts' light choices.
+    pub const STOCHASTIC_LIGHTCUTS: u64 = 23;
 }
 
 /// A small fast generator for one keyed stream.

@@ -13,6 +13,7 @@ pub mod matrix;
 pub mod mdlc;
 pub mod method;
 pub mod mrcs;
+pub mod stochastic_lightcuts;
 
 use crate::film::Film;
 use crate::gather::GatherBuffer;
@@ -80,6 +81,7 @@ pub static METHODS: &[&Method] = &[
     &lightslice::METHOD,
     &importance_cache::METHOD,
     &mdlc::METHOD,
+    &stochastic_lightcuts::METHOD,
 ];
 
 /// [`METHODS`] as a [`Table`].
