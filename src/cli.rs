@@ -140,6 +140,11 @@ pub struct RenderArgs {
     /// render gives, bit for bit.
     #[arg(long, value_name = "K/N", alias = "tile")]
     pub part: Option<String>,
+    /// Choose the method's accuracy knob for this mean relative error against the exact
+    /// sum over the same VPLs, by a pilot render of a stratified sixteenth of the pixels;
+    /// the stats report the estimate and its 95% confidence interval.
+    #[arg(long, value_name = "E")]
+    pub target_error: Option<f64>,
     /// Relative error of the spot lights' direct light, summed by a lightcut over the
     /// spots for every method; 0 = every spot at every point [default: 0 for brute,
     /// else 0.02].

@@ -85,4 +85,5 @@ pub mod report;
 pub mod scene;
 pub mod solver;
 pub mod sweep;
+pub mod target;
 pub mod visibility;

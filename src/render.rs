@@ -30,6 +30,8 @@ pub struct RenderConfig {
     pub load_prep: Option<PathBuf>,
     /// Render only this region (`--part`); the film is then the region's size.
     pub region: Option<crate::part::Region>,
+    /// Choose the method's knob for this mean relative error ([`crate::target`]).
+    pub target_error: Option<f64>,
 }
 
 impl RenderConfig {
@@ -53,6 +55,10 @@ pub struct Timings {
 /// The result of a render.
 pub struct RenderOutput {
     pub film: Film,
+    /// The settings rendered with: the configuration's, or the pilot's choice.
+    pub settings: Box<dyn Settings>,
+    /// What `--target-error`'s pilot found.
+    pub pilot: Option<crate::target::PilotReport>,
     pub lights: LightSet,
     pub generate: GenerateStats,
     pub solver: SolverStats,
@@ -160,12 +166,32 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
     } else {
         0
     };
+    let (settings, pilot) = match cfg.target_error {
+        None => (cfg.settings.clone(), None),
+        Some(e) => {
+            progress.set_message(format!(
+                "{}: pilot for --target-error {e}",
+                cfg.settings.method()
+            ));
+            let (s, report) = crate::target::choose(
+                scene,
+                &gather,
+                &lights,
+                vis.as_ref(),
+                cfg.settings.as_ref(),
+                cfg.spot_mode(),
+                e,
+            )
+            .map_err(|e| crate::error::Error::Usage(format!("pilot: {e}")))?;
+            (s, Some(report))
+        }
+    };
     let (film, solver, t_render) = solve_region(
         scene,
         &gather,
         &lights,
         vis.as_ref(),
-        cfg.settings.as_ref(),
+        settings.as_ref(),
         cfg.spot_mode(),
         cfg.region,
         trees.as_ref(),
@@ -173,6 +199,8 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
     );
     Ok(RenderOutput {
         film,
+        settings,
+        pilot,
         lights,
         generate: generate.clone(),
         solver,

@@ -5,6 +5,7 @@ use crate::light::clamp::ClampReport;
 use crate::render::{RenderConfig, RenderOutput, Timings};
 use crate::scene::{Scene, VplDistribution};
 use crate::solver::cut::spot::SpotMode;
+use crate::target::PilotReport;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -45,8 +46,11 @@ pub struct GatherReport {
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderReport {
     pub method: &'static str,
-    /// The method's settings ([`crate::solver::Settings::to_json`]).
+    /// The method's settings ([`crate::solver::SettingsData::to_json`]): those rendered
+    /// with, after `--target-error`'s choice.
     pub settings: Value,
+    /// What `--target-error`'s pilot found (null without it).
+    pub target_error: Option<PilotReport>,
     pub spot: SpotMode,
     pub backend: &'static str,
     pub scene: String,
@@ -88,8 +92,9 @@ impl RenderReport {
         let per_pixel = |n: usize| n as f64 / pixels;
         let g = &out.generate;
         RenderReport {
-            method: cfg.settings.method().name,
-            settings: cfg.settings.to_json(),
+            method: out.settings.method().name,
+            settings: out.settings.to_json(),
+            target_error: out.pilot.clone(),
             spot: cfg.spot_mode(),
             backend: out.backend,
             scene: scene.path.display().to_string(),

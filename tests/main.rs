@@ -24,4 +24,5 @@ mod reconstruct;
 mod solvers;
 mod stochastic;
 mod sweep;
+mod target;
 mod vpl_distribution;

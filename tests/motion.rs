@@ -177,6 +177,7 @@ fn config(method: &'static Method, backend: BackendKind, spp: usize) -> RenderCo
         load_vpls: None,
         load_prep: None,
         region: None,
+        target_error: None,
     }
 }
 

@@ -22,6 +22,7 @@ fn brute(scene: &Scene, spp: usize) -> manylight::render::RenderOutput {
         load_vpls: None,
         load_prep: None,
         region: None,
+        target_error: None,
     };
     render(scene, &cfg, &ProgressBar::hidden()).expect("render")
 }

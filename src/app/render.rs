@@ -54,6 +54,16 @@ fn spot_mode(flag: Option<f32>) -> Result<Option<SpotMode>> {
     }
 }
 
+/// `--target-error`: finite, in (0, 1).
+fn target_error(flag: Option<f64>) -> Result<Option<f64>> {
+    match flag {
+        Some(e) if !(e.is_finite() && e > 0.0 && e < 1.0) => Err(Error::Usage(format!(
+            "--target-error must be in (0, 1), got {e}"
+        ))),
+        e => Ok(e),
+    }
+}
+
 /// A render ready to run: everything checked, every output declared.
 pub struct RenderJob<'a> {
     args: &'a RenderArgs,
@@ -109,6 +119,7 @@ impl<'a> RenderJob<'a> {
             load_vpls: a.load_vpls.clone(),
             load_prep: a.load_prep.clone(),
             region: part.map(|(k, n)| crate::part::partition(w, h, k, n)),
+            target_error: target_error(a.target_error)?,
         };
         let png = a
             .png
@@ -203,8 +214,8 @@ impl<'a> RenderJob<'a> {
         let (scene, cfg) = (&self.scene, &self.cfg);
         let mut meta = report.exr_metadata();
         let config = crate::part::Fnv::default()
-            .str(cfg.settings.method().name)
-            .str(&cfg.settings.to_json().to_string())
+            .str(out.settings.method().name)
+            .str(&out.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
             .str(&cfg.spp.to_string())
             .str(out.backend)

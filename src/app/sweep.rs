@@ -100,6 +100,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
                     load_vpls: a.load_vpls.clone(),
                     load_prep: None,
                     region: None,
+                    target_error: None,
                 },
             )
         })

@@ -118,7 +118,7 @@ fn abs_sum(p: Vec3) -> f64 {
 }
 
 /// Per-pixel relative errors `e_p` and the guard, after checking the shapes.
-fn relative_errors(a: &Film, b: &Film) -> Result<(Vec<f64>, f64), DiffError> {
+pub fn relative_errors(a: &Film, b: &Film) -> Result<(Vec<f64>, f64), DiffError> {
     a.check_shape().map_err(|reason| DiffError::Malformed {
         which: "image",
         reason,

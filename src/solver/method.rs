@@ -133,6 +133,12 @@ pub trait Settings: SettingsData + fmt::Debug + Send + Sync {
     fn images(&self) -> Vec<(&'static str, f32)> {
         Vec::new()
     }
+    /// Whether the method's structures depend on every gather point of the image (rows,
+    /// slices, clusters), so that a render of a subset of the pixels is not the same
+    /// render there ([`crate::target`]'s pilot renders the whole image for these).
+    fn global_structures(&self) -> bool {
+        false
+    }
     /// How the spot lights' direct light is summed when `--spot-error` is not given:
     /// [`super::spot_cut`] at the Lightcuts paper's 2% threshold.
     fn default_spot(&self) -> SpotMode {

@@ -81,6 +81,10 @@ impl Settings for LightSliceSettings {
         vec![("slice rows", bytes)]
     }
 
+    fn global_structures(&self) -> bool {
+        true
+    }
+
     fn set_knob(&mut self, value: f64) {
         self.columns = value as usize;
         self.global_columns = (value as usize / 3).max(1);

@@ -52,6 +52,10 @@ impl Settings for MrcsSettings {
         vec![("reduced matrix", bytes)]
     }
 
+    fn global_structures(&self) -> bool {
+        true
+    }
+
     fn set_knob(&mut self, value: f64) {
         self.columns = value as usize;
     }

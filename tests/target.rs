@@ -1,0 +1,117 @@
+//! `--target-error`: the pilot's choice renders an image whose error against the exact sum
+//! on the same VPLs is the target, within the pilot's confidence interval and a margin.
+
+use crate::common::*;
+use indicatif::ProgressBar;
+use manylight::film::metrics;
+use manylight::gather;
+use manylight::light;
+use manylight::render::solve;
+use manylight::scene::{Overrides, Scene};
+use manylight::solver::brute::BruteForce;
+use manylight::solver::METHODS;
+use manylight::visibility;
+
+#[test]
+fn the_chosen_knob_meets_the_target_for_every_method() {
+    let ov = Overrides {
+        width: Some(48),
+        height: Some(48),
+        vpls: Some(1500),
+        ..Default::default()
+    };
+    let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
+    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
+    let (lights, _) = light::generate(&scene, vis.as_ref());
+    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
+    let pb = ProgressBar::hidden();
+    let (exact, _, _) = solve(
+        &scene,
+        &g,
+        &lights,
+        vis.as_ref(),
+        &BruteForce::default(),
+        &pb,
+    );
+    let target = 0.02;
+    for m in METHODS {
+        let base = (m.defaults)();
+        let spot = base.default_spot();
+        let (chosen, report) = manylight::target::choose(
+            &scene,
+            &g,
+            &lights,
+            vis.as_ref(),
+            base.as_ref(),
+            spot,
+            target,
+        )
+        .expect("pilot");
+        let (f, _, _) = solve(&scene, &g, &lights, vis.as_ref(), chosen.as_ref(), &pb);
+        let achieved = metrics::diff(&f, &exact).expect("size").mean_rel_error;
+        eprintln!(
+            "{m}: {:?} = {:?}, estimate {:.4} [{:.4}, {:.4}], achieved {achieved:.4}",
+            report.knob, report.value, report.estimated_error, report.ci95[0], report.ci95[1]
+        );
+        if m.name == "brute" {
+            assert_eq!(report.knob, None);
+            assert_eq!(achieved, 0.0);
+            continue;
+        }
+        assert!(
+            report.ci95[0] <= report.estimated_error && report.estimated_error <= report.ci95[1]
+        );
+        assert!(report.estimated_error <= 1.03 * target, "{m}: {report:?}");
+        // The full image against the exact sum: at most the target and its interval's
+        // half-width, with a margin for the 48² image's own sampling; and not far below
+        // (the knob was not left at its most accurate value).
+        let half = report.ci95[1] - report.estimated_error;
+        assert!(achieved <= 1.25 * target + half, "{m}: achieved {achieved}");
+        assert!(
+            achieved >= 0.1 * target,
+            "{m}: achieved {achieved}, far below the target"
+        );
+    }
+}
+
+#[test]
+fn target_error_is_reported_and_bad_values_refused() {
+    let dir = crate::cli::scratch("target_error");
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let res = crate::cli::manylight()
+        .args(["render"])
+        .arg(&scene)
+        .args(["--width", "24", "--height", "24", "--vpls", "300", "-q"])
+        .args([
+            "--method",
+            "lightcuts",
+            "--target-error",
+            "0.03",
+            "--stats",
+            "-",
+        ])
+        .arg("-o")
+        .arg(dir.join("a.exr"))
+        .run_ok();
+    let stats: serde_json::Value = serde_json::from_slice(&res.stdout).expect("json");
+    let t = &stats["target_error"];
+    assert_eq!(t["knob"], "error");
+    assert_eq!(t["target"], 0.03);
+    let chosen = t["value"].as_f64().expect("value");
+    assert_eq!(
+        stats["settings"]["error"]
+            .as_f64()
+            .map(|e| (e - chosen).abs() < 1e-6),
+        Some(true)
+    );
+    for bad in ["0", "1", "-0.1", "nan"] {
+        let out = crate::cli::manylight()
+            .args(["render"])
+            .arg(&scene)
+            .args(["-q", "--target-error", bad, "-o"])
+            .arg(dir.join("b.exr"))
+            .output()
+            .expect("run");
+        assert_eq!(out.status.code(), Some(2), "--target-error {bad}");
+    }
+}
