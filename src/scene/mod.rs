@@ -1,6 +1,7 @@
 //! The immutable scene: triangles, materials, emitters, camera and VPL settings.
 //!
-//! Loaded from a TOML scene file ([`mod@file`]) that references OBJ/MTL meshes ([`obj`]).
+//! Loaded from a TOML scene file ([`mod@file`]) that references OBJ/MTL meshes ([`obj`]),
+//! or from a pbrt-v4 scene with PLY meshes ([`pbrt`], [`ply`]), told by the extension.
 //! Nothing here knows about solvers.
 
 pub mod camera;
@@ -10,6 +11,8 @@ pub mod material;
 pub mod medium;
 pub mod motion;
 pub mod obj;
+pub mod pbrt;
+pub mod ply;
 pub mod sky;
 
 pub use camera::Camera;
@@ -214,6 +217,9 @@ pub struct Scene {
     /// `[render] method` with its line, when the file names one (the command resolves
     /// the name: the scene knows nothing of methods).
     pub method: Option<(String, usize)>,
+    /// What the loader could not represent exactly, each with its file and line (the pbrt
+    /// importer's approximations and ignored statements); [`Scene::load`] prints them.
+    pub warnings: Vec<String>,
 }
 
 /// The largest `spp`, from the command line or the scene file.
@@ -233,6 +239,12 @@ pub struct SurfacePoint {
 
 /// Directional VPLs an environment light becomes when `[vpl] env_count` is not given.
 pub const DEFAULT_ENV_VPLS: usize = 1024;
+
+/// Whether `path` names a pbrt-v4 scene (by its extension).
+fn is_pbrt(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("pbrt"))
+}
 
 /// Validates the `[[medium]]` tables (at most one).
 fn load_medium(
@@ -401,11 +413,7 @@ fn setting<T: TryInto<i64> + Copy + std::fmt::Display>(
 ) -> Result<i64> {
     let (lo, hi) = (range.start(), range.end());
     match flag {
-        Some(f) => f
-            .try_into()
-            .ok()
-            .filter(|n| range.contains(n))
-            .ok_or_else(|| Error::Usage(format!("{flag_name} must be in {lo}..={hi}, got {f}"))),
+        Some(f) => flag_in(f, flag_name, range),
         None => {
             let n = *key.get_ref();
             if range.contains(&n) {
@@ -417,17 +425,54 @@ fn setting<T: TryInto<i64> + Copy + std::fmt::Display>(
     }
 }
 
+/// A command-line integer held to `range` (the bound of the scene setting it overrides).
+pub(crate) fn flag_in<T: TryInto<i64> + Copy + std::fmt::Display>(
+    f: T,
+    flag_name: &str,
+    range: std::ops::RangeInclusive<i64>,
+) -> Result<i64> {
+    let (lo, hi) = (range.start(), range.end());
+    f.try_into()
+        .ok()
+        .filter(|n| range.contains(n))
+        .ok_or_else(|| Error::Usage(format!("{flag_name} must be in {lo}..={hi}, got {f}")))
+}
+
+/// `--clamp`: finite and > 0.
+pub(crate) fn clamp_flag(c: f32) -> Result<f32> {
+    if c.is_finite() && c > 0.0 {
+        Ok(c)
+    } else {
+        Err(Error::Usage(format!(
+            "--clamp must be finite and > 0, got {c}"
+        )))
+    }
+}
+
 impl Scene {
     /// Loads `path` and applies command-line overrides; every problem is an
     /// [`Error::Input`] naming the file and, where known, the line.
+    /// A `.pbrt` file is a pbrt-v4 scene ([`pbrt`]), anything else a TOML scene file.
+    /// The scene's [`Scene::warnings`] are printed to stderr.
     pub fn load(path: &Path, ov: &Overrides) -> Result<Scene> {
-        let (desc, text) = file::parse(path)?;
-        Self::from_parsed(path, desc, &text, ov)
+        let scene = if is_pbrt(path) {
+            pbrt::load(path, &crate::input::read_to_string(path)?, ov)?
+        } else {
+            let (desc, text) = file::parse(path)?;
+            Self::from_parsed(path, desc, &text, ov)?
+        };
+        for w in &scene.warnings {
+            eprintln!("manylight: warning: {w}");
+        }
+        Ok(scene)
     }
 
     /// [`Scene::load`] of scene-file text already read; meshes are still read from disk,
     /// relative to `path`'s directory. The fuzz target's entry.
     pub fn load_str(path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
+        if is_pbrt(path) {
+            return pbrt::load(path, &text, ov);
+        }
         let (desc, text) = file::parse_str(path, text)?;
         Self::from_parsed(path, desc, &text, ov)
     }
@@ -857,12 +902,7 @@ impl Scene {
             0..=i64::from(crate::limits::MAX_BOUNCES),
         )? as u32;
         let clamp = match (ov.clamp, &v.clamp) {
-            (Some(c), _) if c.is_finite() && c > 0.0 => Some(c),
-            (Some(c), _) => {
-                return Err(Error::Usage(format!(
-                    "--clamp must be finite and > 0, got {c}"
-                )))
-            }
+            (Some(c), _) => Some(clamp_flag(c)?),
             (None, Some(c)) if *c.get_ref() > 0.0 && c.get_ref().is_finite() => Some(*c.get_ref()),
             (None, Some(c)) => return Err(check.error(c, "vpl.clamp must be finite and > 0")),
             (None, None) => None,
@@ -1041,6 +1081,7 @@ impl Scene {
             mesh_files: data.mesh_files,
             spp: 1,
             method: None,
+            warnings: Vec::new(),
         }
     }
 

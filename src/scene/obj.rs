@@ -281,7 +281,8 @@ impl MeshData {
         })
     }
 
-    fn texture(&mut self, path: &Path) -> Result<u32> {
+    /// The texture at `path` (sRGB decoded to linear), read once per path.
+    pub(crate) fn texture(&mut self, path: &Path) -> Result<u32> {
         if let Some(&id) = self.texture_ids.get(path) {
             return Ok(id);
         }

@@ -1,0 +1,547 @@
+//! Scene-wide options (`Camera`, `Film`, `Sampler`, `Integrator`), lights, and the final
+//! assembly of the imported scene.
+//!
+//! * `Camera "perspective"`: `fov` spans the shorter image axis (pbrt-v4's default screen
+//!   window); `lensradius`, `focaldistance` give the thin lens. pbrt's camera space is
+//!   left-handed (raster `x` grows along camera `+x`); when the camera-to-world transform
+//!   keeps handedness, the image seen through a right-handed camera would be mirrored, so
+//!   the whole world is reflected about the camera's vertical plane instead (images and
+//!   all lighting are unchanged by a reflection of everything).
+//! * `Film` `xresolution`/`yresolution` (1280 × 720) are the default size,
+//!   `Sampler` `pixelsamples` (16) the default spp.
+//! * `Integrator` `maxdepth` (5) counts path vertices from the camera: depth 1 is direct
+//!   light, so it becomes `maxdepth − 1` light-path bounces of the VPLs.
+//! * Light `power` (and `illuminance` of distant and infinite lights) rescales the
+//!   spectrum to that luminous total, as pbrt-v4 does: point `I = Φ/4π`, spot
+//!   `I = Φ / (2π(1 − (cos θ_start + cos θ_end)/2))`, area `L = Φ/(π·A)`.
+//!
+//! `--width`, `--height`, `--spp`, `--bounces`, `--vpls`, `--seed`, `--clamp` and
+//! `--distribution` override what the file says, under the same bounds as the TOML path.
+
+use super::lexer::Params;
+use super::{At, Geometry, Importer};
+use crate::error::{Error, Result};
+use crate::math::{luminance, Rgb};
+use crate::scene::environment::Environment;
+use crate::scene::{
+    flag_in, Camera, DirectionalSource, Overrides, PointLight, Scene, SpotLight, VplDistribution,
+    VplSettings, DEFAULT_ENV_VPLS, MAX_SPP,
+};
+use glam::{DMat4, DVec3, Vec3};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The camera as declared: world-from-camera (mirrored if needed) and lens.
+#[derive(Clone, Debug)]
+pub struct CameraDesc {
+    world_from_camera: DMat4,
+    fov: f64,
+    lens_radius: f64,
+    focal_distance: f64,
+    at: At,
+}
+
+/// What the statements before `WorldBegin` set.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Reflection applied to the world so that the camera is right-handed (module doc).
+    pub mirror: DMat4,
+    pub camera: Option<CameraDesc>,
+    size: (f64, f64, Option<At>),
+    spp: (f64, Option<At>),
+    maxdepth: (f64, Option<At>),
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            mirror: DMat4::IDENTITY,
+            camera: None,
+            size: (1280.0, 720.0, None),
+            spp: (16.0, None),
+            maxdepth: (5.0, None),
+        }
+    }
+}
+
+#[derive(Default)]
+pub struct Lights {
+    point: Vec<PointLight>,
+    spot: Vec<SpotLight>,
+    directional: Vec<DirectionalSource>,
+    environment: Option<Environment>,
+}
+
+/// The final value of an integer setting: the flag's if given, else the file's, both held
+/// to `range`.
+fn resolve<T: TryInto<i64> + Copy + std::fmt::Display>(
+    flag: (Option<T>, &str),
+    file: (f64, &str, Option<&At>),
+    range: std::ops::RangeInclusive<i64>,
+) -> Result<i64> {
+    if let Some(f) = flag.0 {
+        return flag_in(f, flag.1, range);
+    }
+    let (v, key, at) = file;
+    if v.fract() == 0.0 && v >= *range.start() as f64 && v <= *range.end() as f64 {
+        return Ok(v as i64);
+    }
+    let msg = format!(
+        "{key} must be in {}..={}, got {v}",
+        range.start(),
+        range.end()
+    );
+    Err(match at {
+        Some(at) => Error::input(&at.0, Some(at.1), msg),
+        None => Error::Usage(msg),
+    })
+}
+
+/// Rescales `c` to luminance `target` (pbrt-v4's `power`/`illuminance`).
+fn to_luminance(c: Rgb, target: f64, at: &At) -> Result<Rgb> {
+    let y = luminance(c);
+    if y <= 0.0 {
+        return Err(Error::input(
+            &at.0,
+            Some(at.1),
+            "power given for a light of zero luminance",
+        ));
+    }
+    Ok(c * (target / f64::from(y)) as f32)
+}
+
+fn emission_checked(what: &str, c: Rgb, at: &At) -> Result<Rgb> {
+    use crate::limits::{emission_ok, emission_rule, MAX_EMISSION};
+    if emission_ok(c, MAX_EMISSION) {
+        Ok(c)
+    } else {
+        Err(Error::input(
+            &at.0,
+            Some(at.1),
+            format!("{what} {c} {}", emission_rule(MAX_EMISSION)),
+        ))
+    }
+}
+
+fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
+    let p = p.as_vec3();
+    if crate::limits::position_ok(p) {
+        Ok(p)
+    } else {
+        Err(Error::input(
+            &at.0,
+            Some(at.1),
+            format!(
+                "{what} position {:?} {}",
+                p.to_array(),
+                crate::limits::position_rule()
+            ),
+        ))
+    }
+}
+
+impl Importer {
+    /// `Camera`, `Film`, `Sampler`, `Integrator`.
+    pub(super) fn option(&mut self, name: &str, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        let o = &mut self.options;
+        match name {
+            "Camera" => {
+                let camera_from_world = self.state.ctm;
+                let wfc = camera_from_world.inverse();
+                if !wfc.is_finite() {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "Camera: the transform is not invertible",
+                    ));
+                }
+                let eye = wfc.transform_point3(DVec3::ZERO);
+                let fwd = wfc.transform_vector3(DVec3::Z);
+                let up = wfc.transform_vector3(DVec3::Y);
+                let right = wfc.transform_vector3(DVec3::X);
+                let n = fwd.cross(up).normalize_or_zero();
+                o.mirror = if right.dot(n) < 0.0 {
+                    let reflect = DMat4::from_mat3(
+                        glam::DMat3::IDENTITY
+                            - 2.0 * glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z),
+                    );
+                    DMat4::from_translation(eye) * reflect * DMat4::from_translation(-eye)
+                } else {
+                    DMat4::IDENTITY
+                };
+                let world_from_camera = o.mirror * wfc;
+                o.camera = Some(CameraDesc {
+                    world_from_camera,
+                    fov: ps.float_or("fov", 90.0),
+                    lens_radius: ps.float_or("lensradius", 0.0),
+                    focal_distance: ps.float_or("focaldistance", 1e6),
+                    at: at.clone(),
+                });
+                self.coordinate_systems
+                    .insert("camera".into(), world_from_camera);
+                if ty != "perspective" {
+                    self.approx(at, format!("camera {ty:?} rendered as perspective"));
+                    for p in &ps.list {
+                        ps.ignore(&p.name);
+                    }
+                }
+                for k in ["screenwindow", "frameaspectratio"] {
+                    if ps.get(k, &["float"]).is_some() {
+                        self.approx(at, format!("camera {k} ignored"));
+                    }
+                }
+                ps.ignore("shutteropen");
+                ps.ignore("shutterclose");
+            }
+            "Film" => {
+                o.size = (
+                    ps.int("xresolution").unwrap_or(1280.0),
+                    ps.int("yresolution").unwrap_or(720.0),
+                    Some(at.clone()),
+                );
+                for k in [
+                    "filename",
+                    "diagonal",
+                    "iso",
+                    "whitebalance",
+                    "sensor",
+                    "maxcomponentvalue",
+                    "savefp16",
+                    "exposuretime",
+                ] {
+                    ps.ignore(k);
+                }
+                if ps.get("cropwindow", &["float"]).is_some()
+                    || ps.get("pixelbounds", &["integer"]).is_some()
+                {
+                    self.approx(at, "film crop window ignored (whole image rendered)");
+                }
+            }
+            "Sampler" => {
+                o.spp = (ps.int("pixelsamples").unwrap_or(16.0), Some(at.clone()));
+                ps.ignore("seed");
+                ps.ignore("randomization");
+            }
+            "Integrator" => {
+                o.maxdepth = (ps.int("maxdepth").unwrap_or(5.0), Some(at.clone()));
+                for k in ["regularize", "lightsampler"] {
+                    ps.ignore(k);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// `LightSource`.
+    pub(super) fn light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        let ctm = self.state.ctm;
+        let scale = ps.float_or("scale", 1.0) as f32;
+        let power = ps.float("power").filter(|&p| p > 0.0);
+        let from = ps.vec3("from").unwrap_or(DVec3::ZERO);
+        let to = ps.vec3("to").unwrap_or(DVec3::Z);
+        match ty {
+            "point" => {
+                let mut i = self.spectrum_or(ps, "I", Rgb::ONE, at)? * scale;
+                if let Some(p) = power {
+                    i = to_luminance(i, p / (4.0 * PI), at)?;
+                }
+                let position = position_checked("point light", ctm.transform_point3(from), at)?;
+                let intensity = emission_checked("point light I", i, at)?;
+                self.lights.point.push(PointLight {
+                    position,
+                    intensity,
+                });
+            }
+            "spot" => {
+                let mut i = self.spectrum_or(ps, "I", Rgb::ONE, at)? * scale;
+                let cone = ps.float_or("coneangle", 30.0);
+                let delta = ps.float_or("conedelta", 5.0);
+                if !(cone.is_finite()
+                    && delta.is_finite()
+                    && cone > 0.0
+                    && cone <= 180.0
+                    && (0.0..=cone).contains(&delta))
+                {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "spot: need 0 < coneangle <= 180 and 0 <= conedelta <= coneangle",
+                    ));
+                }
+                let (cos_outer, cos_inner) =
+                    (cone.to_radians().cos(), (cone - delta).to_radians().cos());
+                if let Some(p) = power {
+                    i = to_luminance(
+                        i,
+                        p / (2.0 * PI * (1.0 - 0.5 * (cos_inner + cos_outer))),
+                        at,
+                    )?;
+                }
+                let dir = ctm.transform_vector3(to - from).normalize_or_zero();
+                if dir == DVec3::ZERO || !dir.is_finite() {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "spot: from and to coincide",
+                    ));
+                }
+                self.lights.spot.push(SpotLight {
+                    position: position_checked("spot light", ctm.transform_point3(from), at)?,
+                    direction: dir.as_vec3(),
+                    intensity: emission_checked("spot light I", i, at)?,
+                    cos_inner: cos_inner as f32,
+                    cos_outer: cos_outer as f32,
+                });
+            }
+            "distant" => {
+                let mut e = self.spectrum_or(ps, "L", Rgb::ONE, at)? * scale;
+                if let Some(il) = ps.float("illuminance").filter(|&v| v > 0.0) {
+                    e = to_luminance(e, il, at)?;
+                }
+                let dir = ctm.transform_vector3(to - from).normalize_or_zero();
+                if dir == DVec3::ZERO || !dir.is_finite() {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "distant: from and to coincide",
+                    ));
+                }
+                self.lights.directional.push(DirectionalSource {
+                    direction: dir.as_vec3(),
+                    irradiance: emission_checked("distant light L", e, at)?,
+                });
+            }
+            "infinite" => {
+                if self.lights.environment.is_some() {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "only one infinite light is supported",
+                    ));
+                }
+                let mut l = self.spectrum_or(ps, "L", Rgb::ONE, at)? * scale;
+                if ps.string("filename").is_some() {
+                    self.approx(at, "infinite light image map replaced by a constant L");
+                }
+                if let Some(il) = ps.float("illuminance").filter(|&v| v > 0.0) {
+                    // A constant environment gives an upward surface the illuminance π·L.
+                    l = to_luminance(l, il / PI, at)?;
+                }
+                ps.ignore("portal");
+                let l = emission_checked("infinite light L", l, at)?;
+                self.lights.environment = Some(Environment::constant(l, DEFAULT_ENV_VPLS));
+            }
+            other => {
+                self.approx(at, format!("light {other:?} unsupported: skipped"));
+                for p in &ps.list {
+                    ps.ignore(&p.name);
+                }
+            }
+        }
+        self.report_unused(ps, at, &format!("LightSource {ty:?}"));
+        Ok(())
+    }
+
+    /// Loads the PLY files (in parallel), places every shape and builds the scene.
+    pub(super) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
+        let mut files: Vec<PathBuf> = Vec::new();
+        for s in &self.shapes {
+            if let Geometry::Ply(p) = &s.geometry {
+                if !files.contains(p) {
+                    files.push(p.clone());
+                }
+            }
+        }
+        for f in &files {
+            let len = crate::input::check(f)?;
+            let name = f.file_name().unwrap_or(f.as_os_str()).to_string_lossy();
+            // Reading holds the file and the decoded arrays (about as large again).
+            self.data
+                .memory
+                .reserve(format!("mesh {name}"), 0, len.saturating_mul(2), f)?;
+        }
+        let loaded: Vec<Result<crate::scene::ply::PlyMesh>> = files
+            .par_iter()
+            .map(|f| crate::scene::ply::read(f))
+            .collect();
+        let mut meshes = HashMap::new();
+        for (f, m) in files.iter().zip(loaded) {
+            meshes.insert(f.clone(), Arc::new(m?));
+            self.data.files.push(f.clone());
+        }
+        let shapes = std::mem::take(&mut self.shapes);
+        let mut emissive: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
+        for s in &shapes {
+            let mesh = match &s.geometry {
+                Geometry::Mesh(m) => m.clone(),
+                Geometry::Ply(p) => match meshes.get(p) {
+                    Some(m) => m.clone(),
+                    None => continue,
+                },
+            };
+            if let Geometry::Ply(p) = &s.geometry {
+                self.data
+                    .mesh_files
+                    .push((p.clone(), self.data.positions.len()));
+            }
+            let mut material = s.material;
+            if let Some(area) = s.area {
+                let mut l = area.radiance;
+                if let Some(phi) = area.power {
+                    let a: f64 = mesh
+                        .triangles
+                        .iter()
+                        .map(|t| {
+                            let [a, b, c] = t.map(|i| {
+                                s.ctm
+                                    .transform_point3(mesh.positions[i as usize].as_dvec3())
+                            });
+                            0.5 * (b - a).cross(c - a).length()
+                        })
+                        .sum();
+                    l = to_luminance(l, phi / (PI * a.max(1e-30)), &s.at)?;
+                    l = emission_checked("area light L", l, &s.at)?;
+                }
+                let key = (s.material, l.to_array().map(f32::to_bits));
+                material = match emissive.get(&key) {
+                    Some(&m) => m,
+                    None => {
+                        let mut m = self.data.materials[s.material as usize].clone();
+                        m.ke = l;
+                        m.name = format!("{} (emitting)", m.name);
+                        self.data.materials.push(m);
+                        let id = (self.data.materials.len() - 1) as u32;
+                        emissive.insert(key, id);
+                        id
+                    }
+                };
+            }
+            self.place(&super::shapes::Placed {
+                mesh: &mesh,
+                ctm: s.ctm,
+                reverse: s.reverse,
+                by_normals: s.by_normals && mesh.normals.is_some(),
+                material,
+                at: &s.at,
+            })?;
+        }
+        let camera = self.camera(path, ov)?;
+        let o = &self.options;
+        let spp = resolve(
+            (ov.spp, "--spp"),
+            (o.spp.0, "Sampler pixelsamples", o.spp.1.as_ref()),
+            1..=MAX_SPP,
+        )? as usize;
+        let max_bounces = match ov.bounces {
+            Some(b) => flag_in(b, "--bounces", 0..=i64::from(crate::limits::MAX_BOUNCES))? as u32,
+            None => {
+                resolve(
+                    (None::<u32>, ""),
+                    (o.maxdepth.0, "Integrator maxdepth", o.maxdepth.1.as_ref()),
+                    1..=i64::from(crate::limits::MAX_BOUNCES) + 1,
+                )? as u32
+                    - 1
+            }
+        };
+        let count = resolve(
+            (ov.vpls, "--vpls"),
+            (10_000.0, "", None),
+            0..=crate::limits::MAX_VPLS as i64,
+        )? as usize;
+        let clamp = ov.clamp.map(crate::scene::clamp_flag).transpose()?;
+        let vpl = VplSettings {
+            count,
+            max_bounces,
+            clamp,
+            seed: ov.seed.unwrap_or(1),
+            distribution: ov.distribution.unwrap_or(VplDistribution::Uniform),
+        };
+        let lights = std::mem::take(&mut self.lights);
+        let mut scene = Scene::assemble(
+            path.to_path_buf(),
+            camera,
+            self.data,
+            lights.point,
+            lights.directional,
+            vpl,
+        );
+        for l in &lights.spot {
+            scene.bounds.grow(l.position);
+        }
+        scene.spot_lights = lights.spot;
+        scene.environment = lights.environment;
+        scene.spp = spp;
+        scene.warnings = self.warnings;
+        if !self.approximations.is_empty() {
+            let list: Vec<String> = self.approximations.into_iter().collect();
+            scene.warnings.push(format!(
+                "{}: approximations: {}",
+                path.display(),
+                list.join("; ")
+            ));
+        }
+        Ok(scene)
+    }
+
+    fn camera(&self, path: &Path, ov: &Overrides) -> Result<Camera> {
+        let o = &self.options;
+        let (xres, yres, film_at) = &o.size;
+        let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let w = resolve(
+            (ov.width, "--width"),
+            (*xres, "Film xresolution", film_at.as_ref()),
+            dims.clone(),
+        )? as usize;
+        let h = resolve(
+            (ov.height, "--height"),
+            (*yres, "Film yresolution", film_at.as_ref()),
+            dims,
+        )? as usize;
+        let Some(c) = &o.camera else {
+            return Err(Error::input(
+                path,
+                None,
+                "the scene has no WorldBegin (and so no camera)",
+            ));
+        };
+        let err = |msg: &str| Error::input(&c.at.0, Some(c.at.1), msg.to_string());
+        if !(c.fov > 0.0 && c.fov < 180.0) {
+            return Err(err("Camera: fov must be in (0, 180) degrees"));
+        }
+        // `fov` spans the shorter axis; the renderer's camera takes the vertical one.
+        let half = (0.5 * c.fov.to_radians()).tan();
+        let fov_y = if w < h {
+            2.0 * (half * h as f64 / w as f64).atan()
+        } else {
+            2.0 * half.atan()
+        };
+        let m = c.world_from_camera;
+        let eye = m.transform_point3(DVec3::ZERO);
+        let fwd = m.transform_vector3(DVec3::Z).normalize_or_zero();
+        let up = m.transform_vector3(DVec3::Y).normalize_or_zero();
+        let eye = position_checked("camera", eye, &c.at)?;
+        let cam = Camera::new(
+            eye,
+            eye + fwd.as_vec3(),
+            up.as_vec3(),
+            fov_y.to_degrees() as f32,
+            w,
+            h,
+        )
+        .ok_or_else(|| err("Camera: the transform is degenerate"))?;
+        if !(c.lens_radius.is_finite()
+            && c.lens_radius >= 0.0
+            && c.focal_distance.is_finite()
+            && c.focal_distance > 0.0)
+        {
+            return Err(err(
+                "Camera: lensradius must be >= 0 and focaldistance > 0, both finite",
+            ));
+        }
+        Ok(cam.with_lens(c.lens_radius as f32, c.focal_distance as f32))
+    }
+}

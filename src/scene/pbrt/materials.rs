@@ -1,0 +1,416 @@
+//! pbrt-v4 materials and textures mapped onto the renderer's Lambert + normalised Phong
+//! family ([`crate::scene::material`]).
+//!
+//! | pbrt-v4 | here |
+//! |---|---|
+//! | `diffuse` | Lambert, `reflectance` (rgb, spectrum or texture) |
+//! | `coateddiffuse` | Lambert `reflectance·(1−F0)` + Phong lobe `F0` of the coating |
+//! | `conductor`, `coatedconductor` | Phong lobe, albedo = normal-incidence Fresnel of `eta`, `k` (or `reflectance`) |
+//! | `dielectric`, `thindielectric` | Phong lobe `F0` only: transmission is dropped (the surface is opaque) |
+//! | `diffusetransmission` | Lambert `reflectance`, transmission dropped |
+//! | `interface`, `none` | no surface: the shape is not rendered |
+//! | anything else | grey Lambert (0.5) |
+//!
+//! Roughness becomes a Phong exponent through Walter et al. 2007 ("Microfacet Models for
+//! Refraction through Rough Surfaces", §5.2): a Beckmann width `α` matches a Blinn–Phong
+//! exponent `2/α² − 2`, and a Phong lobe about the mirror direction is about a quarter of
+//! that. pbrt-v4 takes `α = √roughness` unless `remaproughness` is false.
+//! Every approximation is a warning naming the file and line.
+
+use super::lexer::{Param, Params, Value};
+use super::{At, Importer};
+use crate::error::{Error, Result};
+use crate::math::Rgb;
+use crate::scene::material::{Material, Texture};
+use std::path::Path;
+
+/// A texture as the material model can hold it: a constant or an image (index into the
+/// scene's textures).
+#[derive(Clone, Copy, Debug)]
+pub enum Tex {
+    Const(Rgb),
+    Image(u32),
+}
+
+/// Largest Phong exponent a smooth surface gets.
+const MAX_PHONG: f32 = 10_000.0;
+
+/// Phong exponent for a pbrt roughness (see the module doc).
+pub fn phong_exponent(roughness: f64, remap: bool) -> f32 {
+    let alpha = if remap {
+        roughness.max(0.0).sqrt()
+    } else {
+        roughness.max(0.0)
+    };
+    if alpha <= 1e-3 {
+        return MAX_PHONG;
+    }
+    (((2.0 / (alpha * alpha) - 2.0) / 4.0) as f32).clamp(0.0, MAX_PHONG)
+}
+
+impl Importer {
+    /// RGB of a spectrum-valued parameter (`rgb`, `blackbody`, `spectrum`, `float`).
+    pub(super) fn spectrum(&mut self, p: &Param, at: &At) -> Result<Rgb> {
+        let bad = |msg: String| Error::input(&at.0, Some(p.line), msg);
+        let name = &p.name;
+        let rgb = match (&p.value, p.ty.as_str()) {
+            (Value::Nums(v), "rgb" | "color") if v.len() == 3 => {
+                Rgb::new(v[0] as f32, v[1] as f32, v[2] as f32)
+            }
+            (Value::Nums(v), "blackbody") if !v.is_empty() => {
+                let scale = v.get(1).copied().unwrap_or(1.0) as f32;
+                super::spectrum::blackbody(v[0]).ok_or_else(|| {
+                    bad(format!("{name}: blackbody temperature {} is invalid", v[0]))
+                })? * scale
+            }
+            (Value::Nums(v), "float") if v.len() == 1 => Rgb::splat(v[0] as f32),
+            (Value::Nums(v), "spectrum") => super::spectrum::sampled(v).ok_or_else(|| {
+                bad(format!(
+                    "{name}: a sampled spectrum needs increasing (wavelength, value) pairs"
+                ))
+            })?,
+            (Value::Strs(v), "spectrum") if v.len() == 1 => match super::spectrum::named(&v[0]) {
+                Some(c) => c,
+                None => {
+                    self.warn(
+                        at,
+                        p.line,
+                        format!("{name}: unknown named spectrum {:?}: using 1", v[0]),
+                    );
+                    Rgb::ONE
+                }
+            },
+            _ => {
+                return Err(bad(format!(
+                    "{name}: cannot read a \"{}\" value as a spectrum",
+                    p.ty
+                )))
+            }
+        };
+        if !rgb.is_finite() {
+            return Err(bad(format!("{name} is not finite")));
+        }
+        Ok(rgb)
+    }
+
+    /// A spectrum parameter or `default` when absent.
+    pub(super) fn spectrum_or(
+        &mut self,
+        ps: &Params,
+        name: &str,
+        default: Rgb,
+        at: &At,
+    ) -> Result<Rgb> {
+        match ps.get(name, &["rgb", "color", "blackbody", "spectrum", "float"]) {
+            Some(p) => self.spectrum(p, at),
+            None => Ok(default),
+        }
+    }
+
+    /// A texturable parameter: a `texture` reference, or a spectrum/float value.
+    fn texturable(&mut self, ps: &Params, name: &str, default: Rgb, at: &At) -> Result<Tex> {
+        if let Some(p) = ps.get(name, &["texture"]) {
+            let Value::Strs(v) = &p.value else {
+                return Ok(Tex::Const(default));
+            };
+            let tex = v.first().and_then(|n| self.textures.get(n)).copied();
+            return Ok(tex.unwrap_or_else(|| {
+                self.warn(
+                    at,
+                    p.line,
+                    format!("{name}: no texture named {:?}: using {default}", v.first()),
+                );
+                Tex::Const(default)
+            }));
+        }
+        Ok(Tex::Const(self.spectrum_or(ps, name, default, at)?))
+    }
+
+    /// A float parameter that may be a texture; an image texture counts as its mean.
+    fn scalar(&mut self, ps: &Params, name: &str, default: f64, at: &At) -> Result<f64> {
+        Ok(
+            match self.texturable(ps, name, Rgb::splat(default as f32), at)? {
+                Tex::Const(c) => f64::from(c.x),
+                Tex::Image(id) => {
+                    let t = &self.data.textures[id as usize];
+                    let mean = t.texels.iter().copied().sum::<Rgb>() / t.texels.len().max(1) as f32;
+                    self.approx(at, format!("{name}: image texture replaced by its mean"));
+                    f64::from(crate::math::luminance(mean))
+                }
+            },
+        )
+    }
+
+    fn roughness(&mut self, ps: &Params, at: &At) -> Result<f32> {
+        let remap = ps.bool_or("remaproughness", true);
+        let r = match (
+            ps.get("roughness", &["float", "texture"]),
+            ps.get("uroughness", &["float", "texture"]),
+        ) {
+            (Some(_), _) | (None, None) => self.scalar(ps, "roughness", 0.0, at)?,
+            (None, Some(_)) => {
+                let (u, v) = (
+                    self.scalar(ps, "uroughness", 0.0, at)?,
+                    self.scalar(ps, "vroughness", 0.0, at)?,
+                );
+                if (u - v).abs() > 1e-6 {
+                    self.approx(at, "anisotropic roughness averaged");
+                }
+                0.5 * (u + v)
+            }
+        };
+        Ok(phong_exponent(r, remap))
+    }
+
+    /// Converts a material; `None` for `interface` (the shape is invisible).
+    pub(super) fn material(
+        &mut self,
+        ty: &str,
+        name: &str,
+        ps: &Params,
+        at: &At,
+    ) -> Result<Option<u32>> {
+        let mut m = Material::default_named(name);
+        let f0 = |eta: f32| super::spectrum::fresnel_f0(Rgb::splat(eta), Rgb::ZERO);
+        let eta_of = |me: &mut Importer| -> Result<f32> {
+            Ok(me.spectrum_or(ps, "eta", Rgb::splat(1.5), at)?.x.max(1.0))
+        };
+        match ty {
+            "interface" | "none" | "" => return Ok(None),
+            "diffuse" | "diffusetransmission" => {
+                let default = if ty == "diffuse" { 0.5 } else { 0.25 };
+                self.set_kd(&mut m, ps, default, at)?;
+                if ty == "diffusetransmission" {
+                    self.approx(at, "diffusetransmission: transmission dropped");
+                    ps.ignore("transmittance");
+                }
+            }
+            "coateddiffuse" => {
+                self.set_kd(&mut m, ps, 0.5, at)?;
+                let f = f0(eta_of(self)?);
+                m.kd *= Rgb::ONE - f;
+                m.ks = f;
+                m.ns = self.roughness(ps, at)?;
+                for k in ["thickness", "albedo", "g", "maxdepth", "nsamples"] {
+                    ps.ignore(k);
+                }
+                self.approx(at, "coateddiffuse as Lambert + Phong coat");
+            }
+            "conductor" | "coatedconductor" => {
+                let pre = if ty == "conductor" { "" } else { "conductor." };
+                let refl = format!("{pre}reflectance");
+                m.kd = Rgb::ZERO;
+                m.ks = if ps
+                    .get(&refl, &["rgb", "spectrum", "texture", "float", "blackbody"])
+                    .is_some()
+                {
+                    match self.texturable(ps, &refl, Rgb::ONE, at)? {
+                        Tex::Const(c) => c,
+                        Tex::Image(_) => {
+                            self.approx(at, "conductor reflectance texture dropped");
+                            Rgb::splat(0.8)
+                        }
+                    }
+                } else {
+                    let cu = |s| super::spectrum::named(s).unwrap_or(Rgb::ONE);
+                    let eta = self.spectrum_or(ps, &format!("{pre}eta"), cu("metal-Cu-eta"), at)?;
+                    let k = self.spectrum_or(ps, &format!("{pre}k"), cu("metal-Cu-k"), at)?;
+                    super::spectrum::fresnel_f0(eta, k)
+                };
+                if ty == "coatedconductor" {
+                    for k in [
+                        "interface.roughness",
+                        "interface.uroughness",
+                        "interface.vroughness",
+                        "interface.eta",
+                        "thickness",
+                        "albedo",
+                        "g",
+                        "maxdepth",
+                        "nsamples",
+                    ] {
+                        ps.ignore(k);
+                    }
+                    let r = self.scalar(ps, "conductor.roughness", 0.0, at)?;
+                    m.ns = phong_exponent(r, ps.bool_or("remaproughness", true));
+                } else {
+                    m.ns = self.roughness(ps, at)?;
+                }
+                self.approx(
+                    at,
+                    format!("{ty} as a Phong lobe of its normal-incidence Fresnel reflectance"),
+                );
+            }
+            "dielectric" | "thindielectric" => {
+                m.kd = Rgb::ZERO;
+                m.ks = f0(eta_of(self)?);
+                m.ns = self.roughness(ps, at)?;
+                self.approx(
+                    at,
+                    format!("{ty}: reflection only, transmission dropped (opaque)"),
+                );
+            }
+            other => {
+                self.approx(at, format!("material {other:?} unsupported: grey Lambert"));
+                for p in &ps.list {
+                    ps.ignore(&p.name);
+                }
+            }
+        }
+        for k in ["displacement", "normalmap"] {
+            if ps.get(k, &["texture", "string"]).is_some() {
+                self.approx(at, format!("{k} ignored"));
+            }
+        }
+        self.report_unused(ps, at, &format!("material {ty:?}"));
+        if !(m.kd.is_finite()
+            && m.ks.is_finite()
+            && m.kd.min_element() >= 0.0
+            && m.ks.min_element() >= 0.0)
+        {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!("material {ty:?}: reflectance must be finite and >= 0"),
+            ));
+        }
+        let sum = (m.kd + m.ks).max_element();
+        if sum > 1.0 {
+            m.kd /= sum;
+            m.ks /= sum;
+        }
+        self.data.materials.push(m);
+        Ok(Some((self.data.materials.len() - 1) as u32))
+    }
+
+    fn set_kd(&mut self, m: &mut Material, ps: &Params, default: f32, at: &At) -> Result<()> {
+        match self.texturable(ps, "reflectance", Rgb::splat(default), at)? {
+            Tex::Const(c) => m.kd = c.clamp(Rgb::ZERO, Rgb::ONE),
+            Tex::Image(id) => m.kd_texture = Some(id),
+        }
+        Ok(())
+    }
+
+    /// `Texture "name" "spectrum"|"float" "class" params`.
+    pub(super) fn texture(&mut self, name: &str, class: &str, ps: &Params, at: &At) -> Result<()> {
+        let tex = match class {
+            "imagemap" => {
+                let file = ps.string("filename").unwrap_or("");
+                let path = at.0.parent().unwrap_or(Path::new(".")).join(file);
+                let linear = match ps.string("encoding") {
+                    None | Some("sRGB") => false,
+                    Some("linear") => true,
+                    Some(e) => {
+                        self.approx(at, format!("texture encoding {e:?} read as sRGB"));
+                        false
+                    }
+                };
+                let scale = ps.float_or("scale", 1.0) as f32;
+                let invert = ps.bool_or("invert", false);
+                for k in [
+                    "filter",
+                    "maxanisotropy",
+                    "wrap",
+                    "mapping",
+                    "uscale",
+                    "vscale",
+                    "udelta",
+                    "vdelta",
+                ] {
+                    ps.ignore(k);
+                }
+                for k in ["uscale", "vscale"] {
+                    if ps.float(k).is_some_and(|v| v != 1.0) {
+                        self.approx(at, format!("texture {k} ignored"));
+                    }
+                }
+                match self.load_image(&path, linear) {
+                    Ok(id) if scale == 1.0 && !invert => Tex::Image(id),
+                    Ok(id) => self.map_texture(id, |c| {
+                        let c = c * scale;
+                        if invert {
+                            (Rgb::ONE - c).max(Rgb::ZERO)
+                        } else {
+                            c
+                        }
+                    }),
+                    Err(e) => {
+                        self.warn(
+                            at,
+                            at.1,
+                            format!("texture {name:?}: {e}: using a constant 0.5"),
+                        );
+                        Tex::Const(Rgb::splat(0.5))
+                    }
+                }
+            }
+            "constant" => Tex::Const(self.spectrum_or(ps, "value", Rgb::ONE, at)?),
+            "scale" => {
+                let t = self.texturable(ps, "tex", Rgb::ONE, at)?;
+                let s = self.texturable(ps, "scale", Rgb::ONE, at)?;
+                match (t, s) {
+                    (Tex::Const(a), Tex::Const(b)) => Tex::Const(a * b),
+                    (Tex::Image(id), Tex::Const(c)) | (Tex::Const(c), Tex::Image(id)) => {
+                        self.map_texture(id, |t| t * c)
+                    }
+                    (Tex::Image(a), Tex::Image(_)) => {
+                        self.approx(at, "scale of two image textures: second dropped");
+                        Tex::Image(a)
+                    }
+                }
+            }
+            other => {
+                self.approx(
+                    at,
+                    format!("texture class {other:?} unsupported: constant 0.5"),
+                );
+                for p in &ps.list {
+                    ps.ignore(&p.name);
+                }
+                Tex::Const(Rgb::splat(0.5))
+            }
+        };
+        self.report_unused(ps, at, &format!("texture {class:?}"));
+        self.textures.insert(name.to_string(), tex);
+        Ok(())
+    }
+
+    fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {
+        let t = &self.data.textures[id as usize];
+        let mapped = Texture {
+            width: t.width,
+            height: t.height,
+            texels: t.texels.iter().map(|&c| f(c)).collect(),
+        };
+        self.data.textures.push(mapped);
+        Tex::Image((self.data.textures.len() - 1) as u32)
+    }
+
+    /// An image texture: PNG, TGA and JPEG through `image` (sRGB-decoded unless
+    /// `linear`), OpenEXR as linear RGB.
+    fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
+        let is_exr = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        if is_exr {
+            let f = crate::film::read_exr(path).map_err(Error::from)?;
+            if f.width == 0 || f.height == 0 || !f.pixels.iter().all(|p| p.is_finite()) {
+                return Err(Error::input(path, None, "texture is empty or not finite"));
+            }
+            self.data.files.push(path.to_path_buf());
+            self.data.textures.push(Texture {
+                width: f.width,
+                height: f.height,
+                texels: f.pixels,
+            });
+            return Ok((self.data.textures.len() - 1) as u32);
+        }
+        let id = self.data.texture(path)?;
+        if linear {
+            if let Tex::Image(id) = self.map_texture(id, |c| c.map(crate::film::linear_to_srgb)) {
+                return Ok(id);
+            }
+        }
+        Ok(id)
+    }
+}

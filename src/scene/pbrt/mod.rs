@@ -1,0 +1,596 @@
+//! The pbrt-v4 scene importer ("pbrt-v4 File Format" documentation, pbrt.org): the
+//! directives, the graphics state and its attribute stack, object instancing (flattened),
+//! named materials and textures; shapes become the scene's triangles ([`shapes`]),
+//! materials the Lambert + Phong family ([`materials`]), lights and the camera the
+//! scene's ([`build`]). PLY meshes load in parallel once the file is parsed.
+//!
+//! Whatever cannot be represented exactly is a warning with its file and line
+//! ([`crate::scene::Scene::warnings`]), and the approximations are summed up in one line;
+//! whatever would make the scene wrong if skipped is an error.
+
+mod build;
+pub mod lexer;
+mod materials;
+mod shapes;
+pub mod spectrum;
+
+use crate::error::{Error, Result};
+use crate::math::Rgb;
+use crate::scene::obj::MeshData;
+use crate::scene::ply::PlyMesh;
+use crate::scene::{Overrides, Scene};
+use glam::{DMat4, DVec3};
+use lexer::{Cursor, Params, Tok};
+use materials::Tex;
+use std::collections::{BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Where a statement is: its file and line.
+pub type At = (PathBuf, usize);
+
+/// Deepest `Include` nesting (a file including itself is refused long before).
+const MAX_INCLUDE_DEPTH: usize = 32;
+/// Deepest `AttributeBegin` nesting.
+const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
+/// Most shape instances (`ObjectInstance` multiplies them).
+const MAX_SHAPES: usize = 10_000_000;
+
+/// The graphics state that `AttributeBegin`/`AttributeEnd` save and restore.
+#[derive(Clone)]
+struct State {
+    ctm: DMat4,
+    reverse: bool,
+    /// Index into the scene's materials; `None` for `interface` (the shape is invisible).
+    material: Option<u32>,
+    area: Option<AreaLight>,
+}
+
+/// `AreaLightSource "diffuse"`: radiance (already times `scale`), and `power` if given.
+#[derive(Clone, Copy, Debug)]
+struct AreaLight {
+    radiance: Rgb,
+    power: Option<f64>,
+}
+
+/// Where a shape's triangles come from.
+#[derive(Clone)]
+enum Geometry {
+    Mesh(Arc<PlyMesh>),
+    /// A PLY file, loaded after parsing (in parallel with the others).
+    Ply(PathBuf),
+}
+
+/// One shape with the state it was declared in.
+#[derive(Clone)]
+struct Shape {
+    geometry: Geometry,
+    ctm: DMat4,
+    reverse: bool,
+    by_normals: bool,
+    material: u32,
+    area: Option<AreaLight>,
+    at: At,
+}
+
+/// Everything gathered while reading the files.
+pub(crate) struct Importer {
+    data: MeshData,
+    warnings: Vec<String>,
+    approximations: BTreeSet<String>,
+    textures: HashMap<String, Tex>,
+    named_materials: HashMap<String, Option<u32>>,
+    coordinate_systems: HashMap<String, DMat4>,
+    objects: HashMap<String, Vec<Shape>>,
+    object: Option<(String, Vec<Shape>)>,
+    shapes: Vec<Shape>,
+    stack: Vec<State>,
+    state: State,
+    in_world: bool,
+    options: build::Options,
+    lights: build::Lights,
+}
+
+impl Importer {
+    pub(super) fn warn(&mut self, at: &At, line: usize, msg: impl Into<String>) {
+        self.warnings
+            .push(format!("{}:{line}: {}", at.0.display(), msg.into()));
+    }
+
+    /// A warning that also enters the one-line summary of approximations.
+    pub(super) fn approx(&mut self, at: &At, what: impl Into<String>) {
+        let what = what.into();
+        self.warn(at, at.1, format!("approximated: {what}"));
+        self.approximations.insert(what);
+    }
+
+    pub(super) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) {
+        for (line, p) in ps.unused().collect::<Vec<_>>() {
+            self.warn(
+                at,
+                line,
+                format!("{what}: unknown or unused parameter \"{p}\" ignored"),
+            );
+        }
+    }
+
+    fn new() -> Importer {
+        let mut data = MeshData::default();
+        // pbrt-v4's default material: diffuse, reflectance 0.5.
+        data.materials
+            .push(crate::scene::Material::default_named("pbrt default"));
+        Importer {
+            data,
+            warnings: Vec::new(),
+            approximations: BTreeSet::new(),
+            textures: HashMap::new(),
+            named_materials: HashMap::new(),
+            coordinate_systems: HashMap::new(),
+            objects: HashMap::new(),
+            object: None,
+            shapes: Vec::new(),
+            stack: Vec::new(),
+            state: State {
+                ctm: DMat4::IDENTITY,
+                reverse: false,
+                material: Some(0),
+                area: None,
+            },
+            in_world: false,
+            options: build::Options::default(),
+            lights: build::Lights::default(),
+        }
+    }
+
+    fn apply(&mut self, m: DMat4, c: &Cursor) -> Result<()> {
+        let ctm = self.state.ctm * m;
+        if !ctm.is_finite() {
+            return Err(c.error("transform is not finite"));
+        }
+        self.state.ctm = ctm;
+        Ok(())
+    }
+
+    /// Runs one directive; returns a file to include, if it is `Include`/`Import`.
+    fn directive(&mut self, name: &str, c: &mut Cursor) -> Result<Option<PathBuf>> {
+        let at: At = (c.path.clone(), c.line());
+        match name {
+            "Include" | "Import" => {
+                let f = c.string("a file name")?;
+                let file = c.path.parent().unwrap_or(Path::new(".")).join(f);
+                if let Err(r) = crate::input::regular_file(&file) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("{name} '{}': {r}", file.display()),
+                    ));
+                }
+                return Ok(Some(file));
+            }
+            "LookAt" => {
+                let v = c.numbers(9, "LookAt")?;
+                let eye = DVec3::new(v[0], v[1], v[2]);
+                let look = DVec3::new(v[3], v[4], v[5]);
+                let up = DVec3::new(v[6], v[7], v[8]);
+                // pbrt's LookAt: camera-from-world with +z towards `look` (left-handed).
+                let dir = (look - eye).normalize_or_zero();
+                let right = up.normalize_or_zero().cross(dir).normalize_or_zero();
+                if dir == DVec3::ZERO || right == DVec3::ZERO {
+                    return Err(c.error("LookAt: eye equals look, or up is parallel to the view"));
+                }
+                let new_up = dir.cross(right);
+                let world_from_camera = DMat4::from_cols(
+                    right.extend(0.0),
+                    new_up.extend(0.0),
+                    dir.extend(0.0),
+                    eye.extend(1.0),
+                );
+                self.apply(world_from_camera.inverse(), c)?;
+            }
+            "Translate" => {
+                let v = c.numbers(3, "Translate")?;
+                self.apply(DMat4::from_translation(DVec3::new(v[0], v[1], v[2])), c)?;
+            }
+            "Scale" => {
+                let v = c.numbers(3, "Scale")?;
+                self.apply(DMat4::from_scale(DVec3::new(v[0], v[1], v[2])), c)?;
+            }
+            "Rotate" => {
+                let v = c.numbers(4, "Rotate")?;
+                let axis = DVec3::new(v[1], v[2], v[3]).normalize_or_zero();
+                if axis == DVec3::ZERO {
+                    return Err(c.error("Rotate: the axis is zero"));
+                }
+                self.apply(DMat4::from_axis_angle(axis, v[0].to_radians()), c)?;
+            }
+            "Transform" | "ConcatTransform" => {
+                // Sixteen numbers, column by column (the translation last).
+                let v = c.numbers(16, name)?;
+                let m = DMat4::from_cols_slice(&v);
+                if name == "Transform" {
+                    self.state.ctm = DMat4::IDENTITY;
+                }
+                self.apply(m, c)?;
+            }
+            "Identity" => self.state.ctm = DMat4::IDENTITY,
+            "CoordinateSystem" => {
+                let n = c.string("a name")?;
+                self.coordinate_systems.insert(n, self.state.ctm);
+            }
+            "CoordSysTransform" => {
+                let n = c.string("a name")?;
+                match self.coordinate_systems.get(&n) {
+                    Some(m) => self.state.ctm = *m,
+                    None => self.warn(
+                        &at,
+                        at.1,
+                        format!("CoordSysTransform: no coordinate system {n:?}: ignored"),
+                    ),
+                }
+            }
+            "AttributeBegin" | "TransformBegin" => {
+                if self.stack.len() >= MAX_ATTRIBUTE_DEPTH {
+                    return Err(c.error("AttributeBegin nested too deeply"));
+                }
+                self.stack.push(self.state.clone());
+            }
+            "AttributeEnd" | "TransformEnd" => {
+                let Some(s) = self.stack.pop() else {
+                    return Err(c.error(format!("{name} without a matching begin")));
+                };
+                if name == "TransformEnd" {
+                    self.state.ctm = s.ctm;
+                } else {
+                    self.state = s;
+                }
+            }
+            "ReverseOrientation" => self.state.reverse = !self.state.reverse,
+            "WorldBegin" => {
+                if self.in_world {
+                    return Err(c.error("a second WorldBegin"));
+                }
+                self.in_world = true;
+                if self.options.camera.is_none() {
+                    // pbrt-v4's default camera: perspective, fov 90, at the origin.
+                    self.option("Camera", "perspective", &Params::default(), &at)?;
+                }
+                // pbrt-v4 resets the transform; the camera's mirror (see `build`) is the
+                // world's first transform so that the image is not flipped.
+                self.coordinate_systems
+                    .insert("world".into(), DMat4::IDENTITY);
+                self.state.ctm = self.options.mirror;
+                self.stack.clear();
+            }
+            "WorldEnd" => {}
+            "ObjectBegin" => {
+                let n = c.string("an object name")?;
+                if self.object.is_some() {
+                    return Err(c.error("ObjectBegin inside another object"));
+                }
+                self.stack.push(self.state.clone());
+                self.object = Some((n, Vec::new()));
+            }
+            "ObjectEnd" => {
+                let Some((n, shapes)) = self.object.take() else {
+                    return Err(c.error("ObjectEnd without ObjectBegin"));
+                };
+                self.objects.insert(n, shapes);
+                if let Some(s) = self.stack.pop() {
+                    self.state = s;
+                }
+            }
+            "ObjectInstance" => {
+                let n = c.string("an object name")?;
+                let Some(shapes) = self.objects.get(&n) else {
+                    return Err(c.error(format!("ObjectInstance of an undefined object {n:?}")));
+                };
+                if self.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
+                    return Err(c.error(format!("more than {MAX_SHAPES} shapes after instancing")));
+                }
+                let ctm = self.state.ctm;
+                let placed: Vec<Shape> = shapes
+                    .iter()
+                    .map(|s| Shape {
+                        ctm: ctm * s.ctm,
+                        ..s.clone()
+                    })
+                    .collect();
+                self.shapes.extend(placed);
+            }
+            "Camera" | "Film" | "Sampler" | "Integrator" => {
+                let ty = c.string("a type")?;
+                let ps = c.params()?;
+                self.option(name, &ty, &ps, &at)?;
+                self.report_unused(&ps, &at, &format!("{name} {ty:?}"));
+            }
+            "PixelFilter" | "Accelerator" | "ColorSpace" | "MakeNamedMedium" => {
+                let what = c.string("a name")?;
+                let _ = c.params()?;
+                self.warn(&at, at.1, format!("{name} {what:?} ignored"));
+            }
+            "Option" => {
+                // `Option "type name" value`: a one-parameter list.
+                let ps = c.params()?;
+                for p in &ps.list {
+                    self.warn(
+                        &at,
+                        p.line,
+                        format!("Option \"{} {}\" ignored", p.ty, p.name),
+                    );
+                }
+            }
+            "MediumInterface" | "AttributeShape" => {
+                while matches!(c.peek(), Some(Tok::Str(s)) if !s.contains(' ')) {
+                    c.next();
+                }
+                self.warn(
+                    &at,
+                    at.1,
+                    format!("{name} ignored (participating media are not imported)"),
+                );
+            }
+            "TransformTimes" => {
+                c.numbers(2, name)?;
+                self.warn(
+                    &at,
+                    at.1,
+                    "TransformTimes ignored (no motion blur from pbrt files)",
+                );
+            }
+            "ActiveTransform" => {
+                c.next();
+                self.warn(
+                    &at,
+                    at.1,
+                    "ActiveTransform ignored (no motion blur from pbrt files)",
+                );
+            }
+            "Attribute" => {
+                let target = c.string("a target")?;
+                let _ = c.params()?;
+                self.warn(&at, at.1, format!("Attribute {target:?} ignored"));
+            }
+            "Material" => {
+                let ty = c.string("a material type")?;
+                let ps = c.params()?;
+                self.state.material = self.material(&ty, &ty, &ps, &at)?;
+            }
+            "MakeNamedMaterial" => {
+                let n = c.string("a material name")?;
+                let ps = c.params()?;
+                let ty = ps.string("type").unwrap_or("").to_string();
+                if ty.is_empty() {
+                    return Err(c.error(format!("MakeNamedMaterial {n:?} has no \"string type\"")));
+                }
+                let m = self.material(&ty, &n, &ps, &at)?;
+                self.named_materials.insert(n, m);
+            }
+            "NamedMaterial" => {
+                let n = c.string("a material name")?;
+                match self.named_materials.get(&n) {
+                    Some(m) => self.state.material = *m,
+                    None => return Err(c.error(format!("NamedMaterial {n:?} was never made"))),
+                }
+            }
+            "Texture" => {
+                let n = c.string("a texture name")?;
+                let _ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
+                let class = c.string("a texture class")?;
+                let ps = c.params()?;
+                self.texture(&n, &class, &ps, &at)?;
+            }
+            "AreaLightSource" => {
+                let ty = c.string("an area light type")?;
+                let ps = c.params()?;
+                self.area_light(&ty, &ps, &at)?;
+            }
+            "LightSource" => {
+                let ty = c.string("a light type")?;
+                let ps = c.params()?;
+                self.light(&ty, &ps, &at)?;
+            }
+            "Shape" => {
+                let ty = c.string("a shape type")?;
+                let ps = c.params()?;
+                self.shape(&ty, &ps, &at)?;
+            }
+            other => {
+                // Skip what follows up to the next directive.
+                while matches!(c.peek(), Some(t) if !matches!(t, Tok::Word(_))) {
+                    c.next();
+                }
+                self.warn(&at, at.1, format!("unknown directive {other:?} ignored"));
+            }
+        }
+        Ok(None)
+    }
+
+    fn area_light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        if ty != "diffuse" {
+            self.approx(
+                at,
+                format!("area light {ty:?} unsupported: shape not emissive"),
+            );
+            self.state.area = None;
+            return Ok(());
+        }
+        let l = self.spectrum_or(ps, "L", Rgb::ONE, at)?;
+        let scale = ps.float_or("scale", 1.0);
+        let power = ps.float("power").filter(|&p| p > 0.0);
+        if ps.bool_or("twosided", false) {
+            self.approx(at, "two-sided area light emits from its front side only");
+        }
+        if ps.string("filename").is_some() {
+            self.approx(at, "area light image ignored");
+        }
+        let radiance = l * scale as f32;
+        if !crate::limits::emission_ok(radiance, crate::limits::MAX_EMISSION)
+            || !power.is_none_or(f64::is_finite)
+        {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!(
+                    "AreaLightSource: L × scale {} {}",
+                    radiance,
+                    crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                ),
+            ));
+        }
+        self.report_unused(ps, at, "AreaLightSource \"diffuse\"");
+        self.state.area = Some(AreaLight { radiance, power });
+        Ok(())
+    }
+
+    fn shape(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        let mut by_normals = false;
+        let geometry = match ty {
+            "trianglemesh" | "bilinearmesh" => {
+                let m = shapes::inline_mesh(ps, ty == "bilinearmesh", at)?;
+                by_normals = m.normals.is_some();
+                Geometry::Mesh(Arc::new(m))
+            }
+            "loopsubdiv" => {
+                self.approx(at, "loopsubdiv rendered as its control mesh");
+                ps.ignore("levels");
+                Geometry::Mesh(Arc::new(shapes::inline_mesh(ps, false, at)?))
+            }
+            "plymesh" => {
+                let f = ps.string("filename").unwrap_or("");
+                let path = at.0.parent().unwrap_or(Path::new(".")).join(f);
+                if let Err(r) = crate::input::regular_file(&path) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("plymesh: mesh file '{}': {r}", path.display()),
+                    ));
+                }
+                for k in ["displacement", "edgelength"] {
+                    if ps.get(k, &["texture", "float", "string"]).is_some() {
+                        self.approx(at, format!("plymesh {k} ignored"));
+                    }
+                }
+                by_normals = true;
+                Geometry::Ply(path)
+            }
+            "sphere" => {
+                let r = ps.float_or("radius", 1.0);
+                if ps.float("zmin").is_some()
+                    || ps.float("zmax").is_some()
+                    || ps.float("phimax").is_some()
+                {
+                    self.approx(at, "partial sphere rendered whole");
+                }
+                if !(r.is_finite() && r > 0.0) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "sphere: radius must be finite and > 0",
+                    ));
+                }
+                Geometry::Mesh(Arc::new(shapes::sphere(r)))
+            }
+            "disk" => {
+                let (h, r, ri) = (
+                    ps.float_or("height", 0.0),
+                    ps.float_or("radius", 1.0),
+                    ps.float_or("innerradius", 0.0),
+                );
+                if ps.float("phimax").is_some() {
+                    self.approx(at, "partial disk rendered whole");
+                }
+                if !(h.is_finite()
+                    && r.is_finite()
+                    && ri.is_finite()
+                    && r > 0.0
+                    && (0.0..r).contains(&ri))
+                {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "disk: need 0 <= innerradius < radius, all finite",
+                    ));
+                }
+                Geometry::Mesh(Arc::new(shapes::disk(h, r, ri)))
+            }
+            other => {
+                self.warn(at, at.1, format!("shape {other:?} unsupported: skipped"));
+                for p in &ps.list {
+                    ps.ignore(&p.name);
+                }
+                return Ok(());
+            }
+        };
+        for k in ["alpha", "emissionfilename"] {
+            if ps.get(k, &["float", "texture", "string"]).is_some() {
+                self.approx(at, format!("shape {k} ignored"));
+            }
+        }
+        self.report_unused(ps, at, &format!("shape {ty:?}"));
+        let Some(material) = self.state.material else {
+            // `interface`: a medium boundary that pbrt does not render either.
+            return Ok(());
+        };
+        let shape = Shape {
+            geometry,
+            ctm: self.state.ctm,
+            reverse: self.state.reverse,
+            by_normals,
+            material,
+            area: self.state.area,
+            at: at.clone(),
+        };
+        if self.object.is_some() && shape.area.is_some() {
+            self.approx(at, "area light inside an object instance");
+        }
+        match &mut self.object {
+            Some((_, list)) => list.push(shape),
+            None => {
+                if self.shapes.len() >= MAX_SHAPES {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("more than {MAX_SHAPES} shapes"),
+                    ));
+                }
+                self.shapes.push(shape)
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads the pbrt-v4 scene `text` of `path` (and the files it includes) into a scene.
+pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
+    let mut imp = Importer::new();
+    let mut cursors = vec![Cursor::new(
+        path.to_path_buf(),
+        lexer::tokenize(path, text)?,
+    )];
+    while let Some(mut c) = cursors.pop() {
+        let Some(tok) = c.next() else {
+            continue;
+        };
+        let Tok::Word(name) = tok else {
+            return Err(c.error(format!("expected a directive, got {tok:?}")));
+        };
+        let include = imp.directive(&name, &mut c)?;
+        cursors.push(c);
+        if let Some(file) = include {
+            if cursors.len() > MAX_INCLUDE_DEPTH {
+                return Err(Error::input(
+                    path,
+                    None,
+                    format!("Include nested deeper than {MAX_INCLUDE_DEPTH} (a cycle?)"),
+                ));
+            }
+            let text = crate::input::read_to_string(&file)?;
+            imp.data.files.push(file.clone());
+            cursors.push(Cursor::new(file.clone(), lexer::tokenize(&file, &text)?));
+        }
+    }
+    if imp.object.is_some() {
+        return Err(Error::input(path, None, "ObjectBegin without ObjectEnd"));
+    }
+    imp.finish(path, ov)
+}
