@@ -158,12 +158,12 @@ impl Importer {
             "Include" | "Import" => {
                 let f = c.string("a file name")?;
                 let file = c.path.parent().unwrap_or(Path::new(".")).join(f);
+                // A missing include is skipped with a warning: exporters leave empty ones
+                // behind (an `Include "models/.pbrt"` of nothing); the scene may then lack
+                // what that file held, which the warning says.
                 if let Err(r) = crate::input::regular_file(&file) {
-                    return Err(Error::input(
-                        &at.0,
-                        Some(at.1),
-                        format!("{name} '{}': {r}", file.display()),
-                    ));
+                    self.warn(&at, at.1, format!("{name} '{}' skipped: {r}", file.display()));
+                    return Ok(None);
                 }
                 return Ok(Some(file));
             }
