@@ -17,6 +17,7 @@ mod media;
 mod motion;
 mod mutation;
 mod outputs;
+mod pbrt;
 mod properties;
 mod reconstruct;
 mod solvers;

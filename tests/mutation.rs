@@ -1320,3 +1320,145 @@ fn exr_header_claiming_more_pixels_than_its_file_can_hold_is_refused() {
     );
     assert!(elapsed < Duration::from_millis(500), "{elapsed:?}");
 }
+
+const PBRT_KEYS: &[&str] = &[
+    "WorldBegin",
+    "AttributeBegin",
+    "AttributeEnd",
+    "ReverseOrientation",
+    "ObjectBegin \"o\"",
+    "ObjectEnd",
+    "ObjectInstance \"o\"",
+    "Include \"scene.pbrt\"",
+    "Include \"missing.pbrt\"",
+    "Translate 1e38 1e38 1e38",
+    "Scale 0 0 0",
+    "Scale -1 1 1",
+    "Rotate 90 0 0 0",
+    "Transform [ 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 ]",
+    "LookAt 0 0 0 0 0 0 0 1 0",
+    "CoordSysTransform \"camera\"",
+    "Camera \"perspective\" \"float fov\" [ 179.9 ]",
+    "Film \"rgb\" \"integer xresolution\" [ 0 ]",
+    "Sampler \"sobol\" \"integer pixelsamples\" [ -1 ]",
+    "Integrator \"path\" \"integer maxdepth\" [ 0 ]",
+    "Shape \"sphere\" \"float radius\" [ 1e30 ]",
+    "Shape \"disk\" \"float innerradius\" [ 2 ]",
+    "Shape \"plymesh\" \"string filename\" \"short_box.ply\"",
+    "Shape \"plymesh\" \"string filename\" \"missing.ply\"",
+    "Shape \"trianglemesh\" \"point3 P\" [ 0 0 0 1 0 0 ] \"integer indices\" [ 0 1 2 ]",
+    "Shape \"bilinearmesh\" \"point3 P\" [ 0 0 0 1 0 0 0 1 0 1 1 0 ]",
+    "AreaLightSource \"diffuse\" \"rgb L\" [ 1e39 1 1 ] \"float power\" [ 1e30 ]",
+    "LightSource \"point\" \"blackbody I\" [ -5 ]",
+    "LightSource \"spot\" \"float coneangle\" [ 0 ]",
+    "LightSource \"distant\" \"point3 to\" [ 0 0 0 ]",
+    "LightSource \"infinite\" \"rgb L\" [ 1 1 1 ]",
+    "Material \"conductor\" \"spectrum eta\" \"metal-Au-eta\"",
+    "Material \"interface\"",
+    "MakeNamedMaterial \"m\" \"string type\" \"dielectric\"",
+    "NamedMaterial \"m\"",
+    "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"tex.png\"",
+    "Texture \"t\" \"spectrum\" \"scale\" \"texture tex\" \"t\"",
+    "\"spectrum reflectance\" [ 400 1 300 2 ]",
+    "\"bool twosided\" true",
+    "[",
+    "]",
+    "\"",
+    "#",
+];
+
+/// A pbrt scene using every kind of statement the importer maps (besides the bundled box).
+const PBRT_SCENE: &str = "Scale -1 1 1\nLookAt 0 1 6.8  0 1 0  0 1 0\n\
+Camera \"perspective\" \"float fov\" [ 30 ] \"float lensradius\" 0.01\n\
+Film \"rgb\" \"integer xresolution\" [ 8 ] \"integer yresolution\" [ 6 ]\n\
+Sampler \"sobol\" \"integer pixelsamples\" 2\nIntegrator \"path\" \"integer maxdepth\" 3\n\
+WorldBegin\nTexture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"tex.png\"\n\
+Texture \"h\" \"spectrum\" \"scale\" \"texture tex\" \"t\" \"float scale\" 0.5\n\
+MakeNamedMaterial \"m\" \"string type\" \"coateddiffuse\" \"texture reflectance\" \"h\"\n\
+LightSource \"spot\" \"point3 from\" [0 1.9 0] \"point3 to\" [0 0 0] \"blackbody I\" 3000 \"float power\" 10\n\
+LightSource \"point\" \"point3 from\" [0 1 0] \"rgb I\" [1 1 1]\n\
+LightSource \"distant\" \"point3 from\" [0 1 1] \"point3 to\" [0 0 0]\n\
+LightSource \"infinite\" \"rgb L\" [0.1 0.1 0.1]\n\
+ObjectBegin \"o\"\nNamedMaterial \"m\"\nShape \"sphere\" \"float radius\" 0.2\nObjectEnd\n\
+AttributeBegin\nTranslate 0.5 0.3 0\nObjectInstance \"o\"\nAttributeEnd\n\
+AttributeBegin\nReverseOrientation\nAreaLightSource \"diffuse\" \"rgb L\" [4 4 4] \"float power\" 5\n\
+Material \"diffuse\" \"rgb reflectance\" [0 0 0]\nTranslate 0 1.9 0\nRotate 90 1 0 0\n\
+Shape \"disk\" \"float radius\" 0.2\nAttributeEnd\n\
+Material \"conductor\" \"spectrum eta\" \"metal-Cu-eta\" \"spectrum k\" \"metal-Cu-k\" \"float roughness\" 0.1\n\
+Shape \"bilinearmesh\" \"point3 P\" [-1 0 -1  1 0 -1  -1 0 1  1 0 1]\n\
+Shape \"plymesh\" \"string filename\" \"tall_box.ply\"\n";
+
+/// A directory with the bundled pbrt Cornell box, its PLY blocks and a texture.
+fn pbrt_dir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    for f in ["scene.pbrt", "short_box.ply", "tall_box.ply"] {
+        std::fs::copy(repo().join("scenes/cornell_pbrt").join(f), dir.join(f)).expect("copy");
+    }
+    std::fs::write(dir.join("tex.png"), png_bytes()).expect("png");
+    dir
+}
+
+#[test]
+fn pbrt_mutations() {
+    let dir = pbrt_dir("mutation_pbrt");
+    let path = dir.join("scene.pbrt");
+    let bundled = std::fs::read(&path).expect("scene");
+    let seeds = vec![bundled, PBRT_SCENE.as_bytes().to_vec()];
+    for s in &seeds {
+        let text = String::from_utf8_lossy(s).into_owned();
+        let r = Scene::load_str(&path, text, &Overrides::default());
+        assert!(
+            r.is_ok(),
+            "seed does not load: {:?}",
+            r.err().map(|e| e.to_string())
+        );
+    }
+    // The mutants are read from a copy, so that `Include "scene.pbrt"` reads the original.
+    let mutant = dir.join("mutant.pbrt");
+    fuzz("pbrt", 21, seeds, PBRT_KEYS, false, move |input| {
+        let Ok(text) = std::str::from_utf8(input) else {
+            std::fs::write(&mutant, input).map_err(|e| e.to_string())?;
+            return judge_scene(Scene::load(&mutant, &Overrides::default()), &dir);
+        };
+        judge_scene(
+            Scene::load_str(&mutant, text.to_string(), &Overrides::default()),
+            &dir,
+        )
+    });
+}
+
+#[test]
+fn ply_mutations() {
+    let dir = pbrt_dir("mutation_ply");
+    let scene = dir.join("scene.pbrt");
+    let text = std::fs::read_to_string(&scene).expect("scene");
+    let seeds = vec![
+        std::fs::read(dir.join("short_box.ply")).expect("ascii ply"),
+        std::fs::read(dir.join("tall_box.ply")).expect("binary ply"),
+        String::from_utf8_lossy(&std::fs::read(dir.join("tall_box.ply")).expect("ply"))
+            .replace("little", "big")
+            .into_bytes(),
+    ];
+    let ply = dir.join("tall_box.ply");
+    assert!(Scene::load_str(&scene, text.clone(), &Overrides::default()).is_ok());
+    fuzz(
+        "ply",
+        22,
+        seeds,
+        &[
+            "element vertex 4294967295",
+            "property list uchar int vertex_indices",
+            "property double nx",
+            "format ascii 1.0",
+            "end_header",
+        ],
+        true,
+        move |input| {
+            std::fs::write(&ply, input).map_err(|e| e.to_string())?;
+            judge_scene(
+                Scene::load_str(&scene, text.clone(), &Overrides::default()),
+                &dir,
+            )
+        },
+    );
+}

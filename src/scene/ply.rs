@@ -87,13 +87,15 @@ struct Body<'a> {
     bytes: &'a [u8],
     pos: usize,
     format: Format,
+    /// Lines of the header before the body (for the body's line numbers).
+    header_lines: usize,
 }
 
 impl Body<'_> {
     fn error(&self, msg: impl Into<String>) -> Error {
         let line = (self.format == Format::Ascii).then(|| {
             let text = String::from_utf8_lossy(&self.bytes[..self.pos.min(self.bytes.len())]);
-            line_of(&text, text.len())
+            self.header_lines + line_of(&text, text.len())
         });
         Error::input(self.path, line, msg.into())
     }
@@ -172,6 +174,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<PlyMesh> {
         bytes: &bytes[body..],
         pos: 0,
         format,
+        header_lines: bytes[..body].iter().filter(|&&c| c == b'\n').count(),
     };
     let mut mesh = PlyMesh::default();
     let mut vertex_count = None;

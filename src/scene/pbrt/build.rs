@@ -374,6 +374,26 @@ impl Importer {
             self.data.files.push(f.clone());
         }
         let shapes = std::mem::take(&mut self.shapes);
+        // Instancing multiplies geometry: what the shapes will hold is checked against
+        // memory before any of it is placed (about 100 B per triangle and its vertices,
+        // with the acceleration structure).
+        let triangles = shapes.iter().fold(0u64, |n, s| {
+            let t = match &s.geometry {
+                Geometry::Mesh(m) => m.triangles.len(),
+                Geometry::Ply(p) => meshes.get(p).map_or(0, |m| m.triangles.len()),
+            };
+            n.saturating_add(t as u64)
+        });
+        if triangles > u64::from(u32::MAX / 2) {
+            return Err(Error::input(
+                path,
+                None,
+                format!("the scene has {triangles} triangles once instanced, too many"),
+            ));
+        }
+        self.data
+            .memory
+            .reserve("instanced geometry", 0, triangles.saturating_mul(100), path)?;
         let mut emissive: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
         for s in &shapes {
             let mesh = match &s.geometry {

@@ -212,15 +212,23 @@ impl Cursor {
         self.toks.get(self.pos).map(|t| &t.0)
     }
 
-    /// The line of the next token (or of the last, at the end).
+    /// The line of the token read last (of the first before any is read).
     pub fn line(&self) -> usize {
+        self.toks
+            .get(self.pos.saturating_sub(1))
+            .or(self.toks.last())
+            .map_or(1, |t| t.1)
+    }
+
+    /// The line of the next token (or of the last, at the end).
+    pub fn peek_line(&self) -> usize {
         self.toks
             .get(self.pos)
             .or(self.toks.last())
             .map_or(1, |t| t.1)
     }
 
-    pub fn next(&mut self) -> Option<Tok> {
+    pub fn bump(&mut self) -> Option<Tok> {
         let t = self.toks.get(self.pos).map(|t| t.0.clone());
         self.pos += usize::from(t.is_some());
         t
@@ -231,7 +239,7 @@ impl Cursor {
     }
 
     pub fn string(&mut self, what: &str) -> Result<String> {
-        match self.next() {
+        match self.bump() {
             Some(Tok::Str(s)) => Ok(s),
             _ => Err(self.error(format!("expected {what} (a quoted string)"))),
         }
@@ -241,16 +249,16 @@ impl Cursor {
     pub fn numbers(&mut self, n: usize, what: &str) -> Result<Vec<f64>> {
         let bracket = self.peek() == Some(&Tok::Open);
         if bracket {
-            self.next();
+            self.bump();
         }
         let mut v = Vec::with_capacity(n);
         for _ in 0..n {
-            match self.next() {
+            match self.bump() {
                 Some(Tok::Num(x)) => v.push(x),
                 _ => return Err(self.error(format!("{what} needs {n} numbers"))),
             }
         }
-        if bracket && self.next() != Some(Tok::Close) {
+        if bracket && self.bump() != Some(Tok::Close) {
             return Err(self.error(format!("{what}: expected ']' after {n} numbers")));
         }
         Ok(v)
@@ -260,25 +268,25 @@ impl Cursor {
     pub fn params(&mut self) -> Result<Params> {
         let mut list = Vec::new();
         while let Some(Tok::Str(decl)) = self.peek() {
-            let line = self.line();
+            let line = self.peek_line();
             let mut words = decl.split_whitespace();
             let (Some(ty), Some(name), None) = (words.next(), words.next(), words.next()) else {
                 return Err(self.error(format!("expected a parameter \"type name\", got {decl:?}")));
             };
             let (ty, name) = (ty.to_string(), name.to_string());
-            self.next();
+            self.bump();
             let mut vals = Vec::new();
             if self.peek() == Some(&Tok::Open) {
-                self.next();
+                self.bump();
                 loop {
-                    match self.next() {
+                    match self.bump() {
                         Some(Tok::Close) => break,
                         Some(t @ (Tok::Num(_) | Tok::Str(_) | Tok::Word(_))) => vals.push(t),
                         _ => return Err(self.error(format!("parameter {name:?}: missing ']'"))),
                     }
                 }
             } else {
-                match self.next() {
+                match self.bump() {
                     Some(t @ (Tok::Num(_) | Tok::Str(_) | Tok::Word(_))) => vals.push(t),
                     _ => return Err(self.error(format!("parameter {name:?} has no value"))),
                 }
@@ -348,7 +356,8 @@ mod tests {
             "# c\nShape \"sphere\" \"float radius\" 2\n  \"bool x\" [ true ] \"rgb L\" [1 2 3]\n";
         let toks = tokenize(Path::new("a.pbrt"), text).expect("tokens");
         let mut c = Cursor::new("a.pbrt".into(), toks);
-        assert_eq!(c.next(), Some(Tok::Word("Shape".into())));
+        assert_eq!(c.peek_line(), 2);
+        assert_eq!(c.bump(), Some(Tok::Word("Shape".into())));
         assert_eq!(c.line(), 2);
         assert_eq!(c.string("type").expect("type"), "sphere");
         let p = c.params().expect("params");
@@ -366,8 +375,8 @@ mod tests {
                 .and_then(|t| Cursor::new("b.pbrt".into(), t).params().map(|_| ()));
             let r = r.and_then(|_| {
                 let mut c = Cursor::new("b.pbrt".into(), tokenize(Path::new("b.pbrt"), text)?);
-                c.next();
-                c.next();
+                c.bump();
+                c.bump();
                 c.params().map(|_| ())
             });
             let e = r.expect_err("malformed");

@@ -31,6 +31,9 @@ pub type At = (PathBuf, usize);
 
 /// Deepest `Include` nesting (a file including itself is refused long before).
 const MAX_INCLUDE_DEPTH: usize = 32;
+/// Most `Include`/`Import` statements followed in one scene (a file including itself
+/// twice would otherwise double the work at every level).
+const MAX_INCLUDES: usize = 10_000;
 /// Deepest `AttributeBegin` nesting.
 const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
 /// Most shape instances (`ObjectInstance` multiplies them).
@@ -162,7 +165,11 @@ impl Importer {
                 // behind (an `Include "models/.pbrt"` of nothing); the scene may then lack
                 // what that file held, which the warning says.
                 if let Err(r) = crate::input::regular_file(&file) {
-                    self.warn(&at, at.1, format!("{name} '{}' skipped: {r}", file.display()));
+                    self.warn(
+                        &at,
+                        at.1,
+                        format!("{name} '{}' skipped: {r}", file.display()),
+                    );
                     return Ok(None);
                 }
                 return Ok(Some(file));
@@ -321,7 +328,7 @@ impl Importer {
             }
             "MediumInterface" | "AttributeShape" => {
                 while matches!(c.peek(), Some(Tok::Str(s)) if !s.contains(' ')) {
-                    c.next();
+                    c.bump();
                 }
                 self.warn(
                     &at,
@@ -338,7 +345,7 @@ impl Importer {
                 );
             }
             "ActiveTransform" => {
-                c.next();
+                c.bump();
                 self.warn(
                     &at,
                     at.1,
@@ -397,7 +404,7 @@ impl Importer {
             other => {
                 // Skip what follows up to the next directive.
                 while matches!(c.peek(), Some(t) if !matches!(t, Tok::Word(_))) {
-                    c.next();
+                    c.bump();
                 }
                 self.warn(&at, at.1, format!("unknown directive {other:?} ignored"));
             }
@@ -563,12 +570,13 @@ impl Importer {
 /// Reads the pbrt-v4 scene `text` of `path` (and the files it includes) into a scene.
 pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
     let mut imp = Importer::new();
+    let mut includes = 0;
     let mut cursors = vec![Cursor::new(
         path.to_path_buf(),
         lexer::tokenize(path, text)?,
     )];
     while let Some(mut c) = cursors.pop() {
-        let Some(tok) = c.next() else {
+        let Some(tok) = c.bump() else {
             continue;
         };
         let Tok::Word(name) = tok else {
@@ -577,11 +585,12 @@ pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
         let include = imp.directive(&name, &mut c)?;
         cursors.push(c);
         if let Some(file) = include {
-            if cursors.len() > MAX_INCLUDE_DEPTH {
+            includes += 1;
+            if cursors.len() > MAX_INCLUDE_DEPTH || includes > MAX_INCLUDES {
                 return Err(Error::input(
                     path,
                     None,
-                    format!("Include nested deeper than {MAX_INCLUDE_DEPTH} (a cycle?)"),
+                    format!("Include nested deeper than {MAX_INCLUDE_DEPTH}, or more than {MAX_INCLUDES} in all (a cycle?)"),
                 ));
             }
             let text = crate::input::read_to_string(&file)?;
