@@ -551,6 +551,19 @@ fn judge_scene(r: manylight::error::Result<Scene>, dir: &Path) -> Oracle {
     }
 }
 
+/// Loads scene-file text `input` as the file `path` and judges the outcome. The scene file
+/// is text: invalid UTF-8 is written out and refused when it is read.
+fn judge_scene_text(path: &Path, input: &[u8], dir: &Path) -> Oracle {
+    let Ok(text) = std::str::from_utf8(input) else {
+        std::fs::write(path, input).map_err(|e| e.to_string())?;
+        return judge_scene(Scene::load(path, &Overrides::default()), dir);
+    };
+    judge_scene(
+        Scene::load_str(path, text.to_string(), &Overrides::default()),
+        dir,
+    )
+}
+
 /// A small OBJ: a floor quad, an emissive quad above it and a textured triangle, with
 /// normals and texture coordinates, two groups and a material library.
 const OBJ: &str = "mtllib m.mtl\n\
@@ -689,15 +702,7 @@ fn scene_file_mutations() {
     }
     let path = dir.join("scene.toml");
     fuzz("scene_toml", 1, seeds, SCENE_KEYS, false, move |input| {
-        // The scene file is text: invalid UTF-8 is refused when it is read.
-        let Ok(text) = std::str::from_utf8(input) else {
-            std::fs::write(&path, input).map_err(|e| e.to_string())?;
-            return judge_scene(Scene::load(&path, &Overrides::default()), &dir);
-        };
-        judge_scene(
-            Scene::load_str(&path, text.to_string(), &Overrides::default()),
-            &dir,
-        )
+        judge_scene_text(&path, input, &dir)
     });
 }
 
@@ -1416,14 +1421,7 @@ fn pbrt_mutations() {
     // The mutants are read from a copy, so that `Include "scene.pbrt"` reads the original.
     let mutant = dir.join("mutant.pbrt");
     fuzz("pbrt", 21, seeds, PBRT_KEYS, false, move |input| {
-        let Ok(text) = std::str::from_utf8(input) else {
-            std::fs::write(&mutant, input).map_err(|e| e.to_string())?;
-            return judge_scene(Scene::load(&mutant, &Overrides::default()), &dir);
-        };
-        judge_scene(
-            Scene::load_str(&mutant, text.to_string(), &Overrides::default()),
-            &dir,
-        )
+        judge_scene_text(&mutant, input, &dir)
     });
 }
 

@@ -126,6 +126,19 @@ fn emission_checked(what: &str, c: Rgb, at: &At) -> Result<Rgb> {
     }
 }
 
+/// `v` (light space) as a unit direction in the world.
+fn direction(what: &str, ctm: DMat4, v: DVec3, at: &At) -> Result<DVec3> {
+    let d = ctm.transform_vector3(v).normalize_or_zero();
+    if d == DVec3::ZERO || !d.is_finite() {
+        return Err(Error::input(
+            &at.0,
+            Some(at.1),
+            format!("{what}: from and to coincide"),
+        ));
+    }
+    Ok(d)
+}
+
 fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
     let p = p.as_vec3();
     if crate::limits::position_ok(p) {
@@ -281,14 +294,7 @@ impl Importer {
                         at,
                     )?;
                 }
-                let dir = ctm.transform_vector3(to - from).normalize_or_zero();
-                if dir == DVec3::ZERO || !dir.is_finite() {
-                    return Err(Error::input(
-                        &at.0,
-                        Some(at.1),
-                        "spot: from and to coincide",
-                    ));
-                }
+                let dir = direction("spot", ctm, to - from, at)?;
                 self.lights.spot.push(SpotLight {
                     position: position_checked("spot light", ctm.transform_point3(from), at)?,
                     direction: dir.as_vec3(),
@@ -302,14 +308,7 @@ impl Importer {
                 if let Some(il) = ps.float("illuminance").filter(|&v| v > 0.0) {
                     e = to_luminance(e, il, at)?;
                 }
-                let dir = ctm.transform_vector3(to - from).normalize_or_zero();
-                if dir == DVec3::ZERO || !dir.is_finite() {
-                    return Err(Error::input(
-                        &at.0,
-                        Some(at.1),
-                        "distant: from and to coincide",
-                    ));
-                }
+                let dir = direction("distant", ctm, to - from, at)?;
                 self.lights.directional.push(DirectionalSource {
                     direction: dir.as_vec3(),
                     irradiance: emission_checked("distant light L", e, at)?,
