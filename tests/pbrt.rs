@@ -489,3 +489,29 @@ fn bundled_pbrt_cornell_box_matches_its_obj_twin() {
     assert!(dir.x < 0.0 && (dir - oc.ray(0.5, 128.0).dir).length() < 1e-5);
     assert!(p.warnings.is_empty(), "{:?}", p.warnings);
 }
+
+#[test]
+fn infinite_light_image_is_resampled_from_the_equal_area_square() {
+    // Bright where light-space y > 0 (the square's lower half), dark elsewhere.
+    let dir = scratch("pbrt_envmap");
+    let mut f = manylight::film::Film::new(8, 8);
+    for y in 4..8 {
+        for x in 0..8 {
+            f.pixels[y * 8 + x] = Vec3::splat(2.0);
+        }
+    }
+    crate::common::write_raw_exr(&dir.join("sky.exr"), &f);
+    let s = load_in(
+        &dir,
+        &format!("{CAM}WorldBegin\nLightSource \"infinite\" \"string filename\" \"sky.exr\" \"float scale\" 3\n"),
+    )
+    .expect("scene");
+    let env = s.environment.as_ref().expect("environment");
+    assert_eq!((env.width, env.height), (16, 8));
+    assert_eq!(
+        env.eval(Vec3::Y),
+        Vec3::splat(6.0),
+        "zenith is light-space +y"
+    );
+    assert_eq!(env.eval(-Vec3::Y), Vec3::ZERO);
+}

@@ -15,6 +15,9 @@
 //!   spectrum to that luminous total, as pbrt-v4 does: point `I = Φ/4π`, spot
 //!   `I = Φ / (2π(1 − (cos θ_start + cos θ_end)/2))`, area `L = Φ/(π·A)`.
 //!
+//! * `LightSource "infinite"`: a constant `L`, or an equal-area square image resampled into
+//!   the renderer's lat-long environment ([`super::envmap`]); one per scene.
+//!
 //! `--width`, `--height`, `--spp`, `--bounces`, `--vpls`, `--seed`, `--clamp` and
 //! `--distribution` override what the file says, under the same bounds as the TOML path.
 
@@ -323,8 +326,28 @@ impl Importer {
                     ));
                 }
                 let mut l = self.spectrum_or(ps, "L", Rgb::ONE, at)? * scale;
-                if ps.string("filename").is_some() {
-                    self.approx(at, "infinite light image map replaced by a constant L");
+                if let Some(f) = ps.string("filename") {
+                    let file = at.0.parent().unwrap_or(Path::new(".")).join(f);
+                    ps.ignore("illuminance");
+                    ps.ignore("portal");
+                    match self.load_image(&file, false) {
+                        Ok(id) if self.data.textures[id as usize].width == self.data.textures[id as usize].height => {
+                            let image = &self.data.textures[id as usize];
+                            let (w, h, texels) = super::envmap::resample(image, ctm, Rgb::splat(scale));
+                            if let Some(t) = texels.iter().find(|&&t| !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION)) {
+                                return Err(Error::input(&file, None, format!("environment texel times scale {t} {}", crate::limits::emission_rule(crate::limits::MAX_EMISSION))));
+                            }
+                            let env = Environment::new(w, h, texels, 0.0, DEFAULT_ENV_VPLS);
+                            if !env.integral().is_finite() {
+                                return Err(Error::input(&at.0, Some(at.1), "infinite light: too bright (overflows)"));
+                            }
+                            self.lights.environment = Some(env);
+                            self.report_unused(ps, at, "LightSource \"infinite\"");
+                            return Ok(());
+                        }
+                        Ok(_) => self.warn(at, at.1, format!("infinite light: '{}' is not square (pbrt-v4's equal-area map): constant L used", file.display())),
+                        Err(e) => self.warn(at, at.1, format!("infinite light: {e}: constant L used")),
+                    }
                 }
                 if let Some(il) = ps.float("illuminance").filter(|&v| v > 0.0) {
                     // A constant environment gives an upward surface the illuminance π·L.

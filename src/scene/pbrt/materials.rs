@@ -388,7 +388,7 @@ impl Importer {
 
     /// An image texture: PNG, TGA and JPEG through `image` (sRGB-decoded unless
     /// `linear`), OpenEXR as linear RGB.
-    fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
+    pub(super) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
         let is_exr = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("exr"));

@@ -9,6 +9,7 @@
 //! whatever would make the scene wrong if skipped is an error.
 
 mod build;
+mod envmap;
 pub mod lexer;
 mod materials;
 mod shapes;
