@@ -15,7 +15,7 @@
 //!   spectrum to that luminous total, as pbrt-v4 does: point `I = Φ/4π`, spot
 //!   `I = Φ / (2π(1 − (cos θ_start + cos θ_end)/2))`, area `L = Φ/(π·A)`.
 //!
-//! * `LightSource "infinite"`: a constant `L`, or an equal-area square image resampled into
+//! * `LightSource "infinite"`: a constant `L`, or an equal-area square image (EXR, PFM, …) resampled into
 //!   the renderer's lat-long environment ([`super::envmap`]); one per scene.
 //!
 //! `--width`, `--height`, `--spp`, `--bounces`, `--vpls`, `--seed`, `--clamp` and

@@ -375,7 +375,7 @@ impl Importer {
         Ok(())
     }
 
-    fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {
+    pub(super) fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {
         let t = &self.data.textures[id as usize];
         let mapped = Texture {
             width: t.width,
@@ -384,33 +384,5 @@ impl Importer {
         };
         self.data.textures.push(mapped);
         Tex::Image((self.data.textures.len() - 1) as u32)
-    }
-
-    /// An image texture: PNG, TGA and JPEG through `image` (sRGB-decoded unless
-    /// `linear`), OpenEXR as linear RGB.
-    pub(super) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
-        let is_exr = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        if is_exr {
-            let f = crate::film::read_exr(path).map_err(Error::from)?;
-            if f.width == 0 || f.height == 0 || !f.pixels.iter().all(|p| p.is_finite()) {
-                return Err(Error::input(path, None, "texture is empty or not finite"));
-            }
-            self.data.files.push(path.to_path_buf());
-            self.data.textures.push(Texture {
-                width: f.width,
-                height: f.height,
-                texels: f.pixels,
-            });
-            return Ok((self.data.textures.len() - 1) as u32);
-        }
-        let id = self.data.texture(path)?;
-        if linear {
-            if let Tex::Image(id) = self.map_texture(id, |c| c.map(crate::film::linear_to_srgb)) {
-                return Ok(id);
-            }
-        }
-        Ok(id)
     }
 }

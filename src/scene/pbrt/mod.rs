@@ -10,6 +10,7 @@
 
 mod build;
 mod envmap;
+mod images;
 pub mod lexer;
 mod materials;
 mod shapes;

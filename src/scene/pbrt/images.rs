@@ -1,0 +1,169 @@
+//! Image textures of pbrt scenes: PNG, TGA and JPEG through `image` (sRGB-decoded unless
+//! the texture's `encoding` is `linear`), OpenEXR and PFM as linear RGB. Every decoded
+//! size is reserved in the scene's memory estimate from the header before the texels
+//! exist.
+
+use super::materials::Tex;
+use super::Importer;
+use crate::error::{Error, Result};
+use crate::math::Rgb;
+use crate::scene::material::Texture;
+use std::path::Path;
+
+impl Importer {
+    /// The image at `path` as a texture index.
+    pub(super) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let name = format!(
+            "texture {}",
+            path.file_name()
+                .unwrap_or(path.as_os_str())
+                .to_string_lossy()
+        );
+        let texture = match ext.as_deref() {
+            Some("exr") => {
+                let cannot = |e| Error::input(path, None, format!("cannot read texture: {e}"));
+                let (w, h) = crate::film::exr_dimensions(path).map_err(cannot)?;
+                let px = (w as u64).saturating_mul(h as u64);
+                self.data
+                    .memory
+                    .reserve(name, px.saturating_mul(12), 0, path)?;
+                let f = crate::film::read_exr(path).map_err(cannot)?;
+                Texture {
+                    width: f.width,
+                    height: f.height,
+                    texels: f.pixels,
+                }
+            }
+            Some("pfm") => {
+                let bytes = crate::input::read(path)?;
+                let t = pfm(path, &bytes)?;
+                self.data.memory.reserve(
+                    name,
+                    (t.texels.len() as u64).saturating_mul(12),
+                    0,
+                    path,
+                )?;
+                t
+            }
+            _ => {
+                let id = self.data.texture(path)?;
+                if linear {
+                    if let Tex::Image(id) =
+                        self.map_texture(id, |c| c.map(crate::film::linear_to_srgb))
+                    {
+                        return Ok(id);
+                    }
+                }
+                return Ok(id);
+            }
+        };
+        if texture.width == 0
+            || texture.height == 0
+            || !texture.texels.iter().all(|p| p.is_finite())
+        {
+            return Err(Error::input(path, None, "texture is empty or not finite"));
+        }
+        self.data.files.push(path.to_path_buf());
+        self.data.textures.push(texture);
+        Ok((self.data.textures.len() - 1) as u32)
+    }
+}
+
+/// A Portable Float Map: `PF` (RGB) or `Pf` (grey), width, height and a scale whose sign
+/// gives the byte order (negative: little-endian), then 32-bit floats, bottom row first.
+pub fn pfm(path: &Path, bytes: &[u8]) -> Result<Texture> {
+    let bad = |msg: &str| Error::input(path, None, format!("PFM: {msg}"));
+    let mut pos = 0;
+    let mut word = || -> Option<&[u8]> {
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        (pos > start).then(|| &bytes[start..pos])
+    };
+    let channels = match word() {
+        Some(b"PF") => 3,
+        Some(b"Pf") => 1,
+        _ => return Err(bad("not a PFM file (no PF or Pf)")),
+    };
+    let mut number = |what: &str| -> Result<f64> {
+        word()
+            .and_then(|w| std::str::from_utf8(w).ok()?.parse().ok())
+            .ok_or_else(|| bad(&format!("bad {what}")))
+    };
+    let (w, h, scale) = (number("width")?, number("height")?, number("scale")?);
+    // One whitespace byte separates the header from the data.
+    let data = bytes.get(pos + 1..).unwrap_or(&[]);
+    let fits = |v: f64| v >= 1.0 && v.fract() == 0.0 && v <= 65_536.0;
+    if !(fits(w) && fits(h) && scale.is_finite() && scale != 0.0) {
+        return Err(bad(
+            "width and height must be in 1..=65536 and the scale finite and non-zero",
+        ));
+    }
+    let (w, h) = (w as usize, h as usize);
+    let need = w * h * channels * 4;
+    if data.len() < need {
+        return Err(bad(&format!(
+            "{need} bytes of data needed, {} present",
+            data.len()
+        )));
+    }
+    let little = scale < 0.0;
+    let float = |k: usize| {
+        let b = [
+            data[4 * k],
+            data[4 * k + 1],
+            data[4 * k + 2],
+            data[4 * k + 3],
+        ];
+        if little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        }
+    };
+    let mut texels = Vec::with_capacity(w * h);
+    for row in 0..h {
+        // Row 0 of the texture is the top; the file starts at the bottom.
+        let src = h - 1 - row;
+        for x in 0..w {
+            let k = (src * w + x) * channels;
+            texels.push(if channels == 3 {
+                Rgb::new(float(k), float(k + 1), float(k + 2))
+            } else {
+                Rgb::splat(float(k))
+            });
+        }
+    }
+    Ok(Texture {
+        width: w,
+        height: h,
+        texels,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pfm_rows_are_flipped_and_byte_order_follows_the_scale() {
+        let mut b = b"PF\n1 2\n-1.0\n".to_vec();
+        for v in [1f32, 2.0, 3.0, 4.0, 5.0, 6.0] {
+            b.extend(v.to_le_bytes());
+        }
+        let t = pfm(Path::new("a.pfm"), &b).expect("pfm");
+        assert_eq!(
+            t.texels,
+            vec![Rgb::new(4.0, 5.0, 6.0), Rgb::new(1.0, 2.0, 3.0)]
+        );
+        let e = pfm(Path::new("a.pfm"), &b[..20]).expect_err("short");
+        assert!(e.to_string().contains("a.pfm"), "{e}");
+    }
+}
