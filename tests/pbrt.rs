@@ -515,3 +515,21 @@ fn infinite_light_image_is_resampled_from_the_equal_area_square() {
     );
     assert_eq!(env.eval(-Vec3::Y), Vec3::ZERO);
 }
+
+#[test]
+fn the_camera_medium_becomes_the_scene_medium() {
+    let s = load(
+        "pbrt_medium",
+        "MakeNamedMedium \"fog\" \"string type\" \"homogeneous\" \"rgb sigma_a\" [0.1 0.1 0.1]\n\
+         \"rgb sigma_s\" [0.2 0.2 0.2] \"float scale\" 2\nMediumInterface \"\" \"fog\"\n\
+         Scale -1 1 1\nLookAt 0 0 10  0 0 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n\
+         AttributeBegin\nMediumInterface \"fog\" \"\"\nShape \"sphere\"\nAttributeEnd\n",
+    );
+    let m = s.medium.as_ref().expect("medium");
+    assert!((m.sigma_a - 0.2).abs() < 1e-6 && (m.sigma_s - 0.4).abs() < 1e-6);
+    assert!(m.region.is_none());
+    assert!(has_warning(
+        &s,
+        "scene.pbrt:9: MediumInterface of shapes ignored"
+    ));
+}

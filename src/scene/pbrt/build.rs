@@ -53,6 +53,8 @@ pub struct Options {
     /// Reflection applied to the world so that the camera is right-handed (module doc).
     pub mirror: DMat4,
     pub camera: Option<CameraDesc>,
+    /// The medium the camera is in (the outside medium when `Camera` was read).
+    pub camera_medium: Option<(String, At)>,
     size: (f64, f64, Option<At>),
     spp: (f64, Option<At>),
     maxdepth: (f64, Option<At>),
@@ -63,6 +65,7 @@ impl Default for Options {
         Options {
             mirror: DMat4::IDENTITY,
             camera: None,
+            camera_medium: None,
             size: (1280.0, 720.0, None),
             spp: (16.0, None),
             maxdepth: (5.0, None),
@@ -196,6 +199,7 @@ impl Importer {
                     focal_distance: ps.float_or("focaldistance", 1e6),
                     at: at.clone(),
                 });
+                o.camera_medium = self.state.outside.clone().map(|n| (n, at.clone()));
                 self.coordinate_systems
                     .insert("camera".into(), world_from_camera);
                 if ty != "perspective" {
@@ -472,6 +476,7 @@ impl Importer {
             })?;
         }
         let camera = self.camera(path, ov)?;
+        let medium = self.camera_medium();
         let o = &self.options;
         let spp = resolve(
             (ov.spp, "--spp"),
@@ -517,6 +522,16 @@ impl Importer {
         scene.spot_lights = lights.spot;
         scene.environment = lights.environment;
         scene.spp = spp;
+        if let Some(mut m) = medium {
+            // The renderer's medium filling all of space would extinguish light from
+            // infinitely far away: it is bounded by the scene instead.
+            if scene.environment.is_some() || !scene.directional.is_empty() {
+                self.approximations
+                    .insert("camera medium bounded by the scene's box".into());
+                m.region = Some(scene.bounds);
+            }
+            scene.medium = Some(m);
+        }
         scene.warnings = self.warnings;
         if !self.approximations.is_empty() {
             let list: Vec<String> = self.approximations.into_iter().collect();

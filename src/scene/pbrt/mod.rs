@@ -13,6 +13,7 @@ mod envmap;
 mod images;
 pub mod lexer;
 mod materials;
+mod media;
 mod shapes;
 pub mod spectrum;
 
@@ -49,6 +50,8 @@ struct State {
     /// Index into the scene's materials; `None` for `interface` (the shape is invisible).
     material: Option<u32>,
     area: Option<AreaLight>,
+    /// The current outside medium (`MediumInterface`), by name.
+    outside: Option<String>,
 }
 
 /// `AreaLightSource "diffuse"`: radiance (already times `scale`), and `power` if given.
@@ -94,6 +97,7 @@ pub(crate) struct Importer {
     in_world: bool,
     options: build::Options,
     lights: build::Lights,
+    media: HashMap<String, media::MediumDef>,
 }
 
 impl Importer {
@@ -140,10 +144,12 @@ impl Importer {
                 reverse: false,
                 material: Some(0),
                 area: None,
+                outside: None,
             },
             in_world: false,
             options: build::Options::default(),
             lights: build::Lights::default(),
+            media: HashMap::new(),
         }
     }
 
@@ -312,7 +318,12 @@ impl Importer {
                 self.option(name, &ty, &ps, &at)?;
                 self.report_unused(&ps, &at, &format!("{name} {ty:?}"));
             }
-            "PixelFilter" | "Accelerator" | "ColorSpace" | "MakeNamedMedium" => {
+            "MakeNamedMedium" => {
+                let n = c.string("a medium name")?;
+                let ps = c.params()?;
+                self.make_medium(&n, &ps, &at)?;
+            }
+            "PixelFilter" | "Accelerator" | "ColorSpace" => {
                 let what = c.string("a name")?;
                 let _ = c.params()?;
                 self.warn(&at, at.1, format!("{name} {what:?} ignored"));
@@ -328,15 +339,20 @@ impl Importer {
                     );
                 }
             }
-            "MediumInterface" | "AttributeShape" => {
-                while matches!(c.peek(), Some(Tok::Str(s)) if !s.contains(' ')) {
-                    c.bump();
+            "MediumInterface" => {
+                // `MediumInterface "inside" "outside"`, or one name for both.
+                let mut names = Vec::new();
+                while matches!(c.peek(), Some(Tok::Str(s)) if !s.contains(' ')) && names.len() < 2 {
+                    names.push(c.string("a medium name")?);
                 }
-                self.warn(
-                    &at,
-                    at.1,
-                    format!("{name} ignored (participating media are not imported)"),
-                );
+                self.state.outside = names.last().cloned().filter(|n| !n.is_empty());
+                if self.in_world {
+                    self.warn(&at, at.1, "MediumInterface of shapes ignored (media bounded by shapes are not imported)");
+                }
+            }
+            "AttributeShape" => {
+                let _ = c.params()?;
+                self.warn(&at, at.1, format!("{name} ignored"));
             }
             "TransformTimes" => {
                 c.numbers(2, name)?;

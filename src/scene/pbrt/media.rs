@@ -1,0 +1,79 @@
+//! Participating media of pbrt scenes. The renderer has one homogeneous, isotropic,
+//! grey medium ([`crate::scene::medium`]); a pbrt-v4 `MakeNamedMedium "homogeneous"` maps
+//! onto it when the camera sits in it (`MediumInterface` before `Camera`: pbrt's camera
+//! medium is the current outside medium). Media bounded by shapes (`MediumInterface` on
+//! a shape, e.g. the inside of glass) are not imported: the shapes' surfaces stay.
+
+use super::lexer::Params;
+use super::{At, Importer};
+use crate::error::{Error, Result};
+use crate::math::{luminance, Rgb};
+use crate::scene::Medium;
+
+/// A named medium as the renderer can hold it: `None` when it cannot.
+pub type MediumDef = Option<(f32, f32)>;
+
+impl Importer {
+    /// `MakeNamedMedium "name" "string type" "homogeneous" …`.
+    pub(super) fn make_medium(&mut self, name: &str, ps: &Params, at: &At) -> Result<()> {
+        let ty = ps.string("type").unwrap_or("").to_string();
+        let def = if ty == "homogeneous" {
+            let scale = ps.float_or("scale", 1.0) as f32;
+            let sa = self.spectrum_or(ps, "sigma_a", Rgb::ONE, at)? * scale;
+            let ss = self.spectrum_or(ps, "sigma_s", Rgb::ONE, at)? * scale;
+            let ok = |c: Rgb| c.is_finite() && c.min_element() >= 0.0;
+            if !(ok(sa) && ok(ss)) {
+                return Err(Error::input(
+                    &at.0,
+                    Some(at.1),
+                    format!(
+                        "medium {name:?}: sigma_a and sigma_s times scale must be finite and >= 0"
+                    ),
+                ));
+            }
+            let grey = |c: Rgb| (c - Rgb::splat(c.x)).abs().max_element() <= 1e-6 * c.max_element();
+            if !(grey(sa) && grey(ss)) {
+                self.approx(at, "coloured medium made grey (luminance)");
+            }
+            if ps.float("g").is_some_and(|g| g != 0.0) {
+                self.approx(at, "anisotropic medium made isotropic");
+            }
+            if ps.get("Le", &["rgb", "spectrum", "blackbody"]).is_some() {
+                self.approx(at, "medium emission ignored");
+            }
+            ps.ignore("preset");
+            ps.ignore("Lescale");
+            Some((luminance(sa), luminance(ss)))
+        } else {
+            self.warn(
+                at,
+                at.1,
+                format!("medium {name:?} of type {ty:?} unsupported: ignored"),
+            );
+            for p in &ps.list {
+                ps.ignore(&p.name);
+            }
+            None
+        };
+        self.report_unused(ps, at, &format!("medium {name:?}"));
+        self.media.insert(name.to_string(), def);
+        Ok(())
+    }
+
+    /// The medium the camera is in, if it maps.
+    pub(super) fn camera_medium(&mut self) -> Option<Medium> {
+        let (name, at) = self.options.camera_medium.clone()?;
+        match self.media.get(&name) {
+            Some(Some((sa, ss))) => Some(Medium::new(*sa, *ss, None, 4)),
+            Some(None) => None,
+            None => {
+                self.warn(
+                    &at,
+                    at.1,
+                    format!("camera medium {name:?} was never made: ignored"),
+                );
+                None
+            }
+        }
+    }
+}
