@@ -89,8 +89,8 @@ pub fn sampled(pairs: &[f64]) -> Option<Rgb> {
     Some(xyz_to_rgb(integrate(eval).map(|v| v / norm)))
 }
 
-/// pbrt-v4's named spectra for conductors (`metal-<X>-eta`, `metal-<X>-k`) and glasses
-/// (`glass-<X>`, index of refraction), as RGB-band averages of the measured optical
+/// pbrt-v4's named spectra for conductors (`metal-<X>-eta`, `metal-<X>-k`), glasses
+/// (`glass-<X>`, index of refraction) and two illuminants (`stdillum-D65`, `stdillum-A`), as RGB-band averages of the measured optical
 /// constants (metals: Palik, "Handbook of Optical Constants of Solids", 1985; glasses: the
 /// Schott catalogue's n_d).
 pub fn named(name: &str) -> Option<Rgb> {
@@ -110,6 +110,9 @@ pub fn named(name: &str) -> Option<Rgb> {
         "glass-BAF10" => v(1.670, 1.670, 1.670),
         "glass-FK51A" => v(1.4866, 1.4866, 1.4866),
         "glass-LASF9" => v(1.850, 1.850, 1.850),
+        // Illuminants at unit luminance: D65 is the sRGB white; A is Planckian at 2856 K.
+        "stdillum-D65" => v(1.0, 1.0, 1.0),
+        "stdillum-A" => blackbody(2856.0),
         _ => None,
     }
 }
