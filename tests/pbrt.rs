@@ -389,7 +389,14 @@ fn ply_meshes_of_every_encoding_load_with_quads_split() {
         assert_eq!(sh.uvs[2], glam::Vec2::new(1.0, 1.0));
         assert!(sh.normals.is_some_and(|n| close(n[0], Vec3::Z)));
     }
-    assert_eq!(s.mesh_files.len(), 3);
+    assert!(s
+        .mesh_files
+        .iter()
+        .all(|(p, _)| p.extension().is_some_and(|e| e == "ply")));
+    assert_eq!(
+        s.vertex_source(5).map(|(p, i)| (p.ends_with("q1.ply"), i)),
+        Some((true, 1))
+    );
 }
 
 #[test]

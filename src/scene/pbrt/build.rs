@@ -375,9 +375,10 @@ impl Importer {
     /// Loads the PLY files (in parallel), places every shape and builds the scene.
     pub(super) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
         let mut files: Vec<PathBuf> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
         for s in &self.shapes {
             if let Geometry::Ply(p) = &s.geometry {
-                if !files.contains(p) {
+                if seen.insert(p) {
                     files.push(p.clone());
                 }
             }
@@ -429,11 +430,15 @@ impl Importer {
                     None => continue,
                 },
             };
-            if let Geometry::Ply(p) = &s.geometry {
-                self.data
-                    .mesh_files
-                    .push((p.clone(), self.data.positions.len()));
-            }
+            // Vertices are told by the mesh file they came from, inline meshes by the
+            // scene file that holds them.
+            let source = match &s.geometry {
+                Geometry::Ply(p) => p.clone(),
+                Geometry::Mesh(_) => s.at.0.clone(),
+            };
+            self.data
+                .mesh_files
+                .push((source, self.data.positions.len()));
             let mut material = s.material;
             if let Some(area) = s.area {
                 let mut l = area.radiance;
