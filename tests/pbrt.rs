@@ -198,6 +198,15 @@ fn plain_lookat_is_mirrored_as_pbrt_renders_it() {
              Translate 2 0 0\n{TRI}"
         ),
     );
+    // The world coordinate system is the (mirrored) world the shapes are placed in.
+    let t = load(
+        "pbrt_mirror_world",
+        &format!(
+            "LookAt 0 0 10  0 0 0  0 1 0\nCamera \"perspective\" \"float fov\" 40\nWorldBegin\n\
+             Translate 7 7 7\nCoordSysTransform \"world\"\nTranslate 2 0 0\n{TRI}"
+        ),
+    );
+    assert_eq!(s.positions, t.positions);
     let c = &s.camera;
     let centre = (s.positions[0] + s.positions[1] + s.positions[2]) / 3.0;
     let to = (centre - c.position).normalize();

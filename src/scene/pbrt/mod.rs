@@ -267,12 +267,13 @@ impl Importer {
                 self.in_world = true;
                 if self.options.camera.is_none() {
                     // pbrt-v4's default camera: perspective, fov 90, at the origin.
+                    self.state.ctm = DMat4::IDENTITY;
                     self.option("Camera", "perspective", &Params::default(), &at)?;
                 }
                 // pbrt-v4 resets the transform; the camera's mirror (see `build`) is the
                 // world's first transform so that the image is not flipped.
                 self.coordinate_systems
-                    .insert("world".into(), DMat4::IDENTITY);
+                    .insert("world".into(), self.options.mirror);
                 self.state.ctm = self.options.mirror;
                 self.stack.clear();
             }
