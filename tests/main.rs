@@ -19,6 +19,7 @@ mod motion;
 mod mutation;
 mod outputs;
 mod parts;
+mod pbrt;
 mod properties;
 mod reconstruct;
 mod solvers;
