@@ -9,6 +9,7 @@ pub fn run(path: &Path) -> Result<()> {
     let b = scene.bounds;
     outln!("scene: {}", path.display());
     outln!("triangles: {}", scene.indices.len());
+    outln!("warnings: {}", scene.warnings.len());
     outln!("vertices: {}", scene.positions.len());
     outln!("materials: {}", scene.materials.len());
     outln!("textures: {}", scene.textures.len());
