@@ -10,6 +10,7 @@
 //! interrupted write never leaves a truncated image behind, and never destroys the file that
 //! was there before.
 
+pub mod flip;
 pub mod metrics;
 pub mod ssim;
 

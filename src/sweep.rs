@@ -145,6 +145,10 @@ pub enum Metric {
     P99RelError,
     /// `1 − SSIM` of the tone-mapped luminance (perceptual).
     OneMinusSsim,
+    /// Mean LDR-ꟻLIP of the displayed images (perceptual; Andersson et al. 2020).
+    Flip,
+    /// Mean HDR-ꟻLIP over the reference's exposure range (perceptual; Andersson et al. 2021).
+    HdrFlip,
 }
 
 impl Metric {
@@ -155,7 +159,14 @@ impl Metric {
             Metric::RelRmse => m.rel_rmse,
             Metric::P99RelError => m.p99_rel_error,
             Metric::OneMinusSsim => 1.0 - m.ssim,
+            Metric::Flip => m.flip.unwrap_or(f64::NAN),
+            Metric::HdrFlip => m.hdr_flip.unwrap_or(f64::NAN),
         }
+    }
+
+    /// Whether this build can compute the metric (ꟻLIP needs the `flip` feature).
+    pub fn available(self) -> bool {
+        !matches!(self, Metric::Flip | Metric::HdrFlip) || crate::film::flip::AVAILABLE
     }
 
     /// Axis label.
@@ -166,6 +177,8 @@ impl Metric {
             Metric::RelRmse => "relative RMSE",
             Metric::P99RelError => "99th-percentile relative error",
             Metric::OneMinusSsim => "1 - SSIM",
+            Metric::Flip => "mean FLIP",
+            Metric::HdrFlip => "mean HDR-FLIP",
         }
     }
 }
@@ -331,16 +344,17 @@ pub fn mark_pareto(results: &mut [RunResult], metric: Metric) {
 }
 
 /// The CSV header of [`stage_csv`].
-pub const CSV_HEADER: &str = "method,parameter_name,parameter,time_s,shadow_rays,light_evals,vpls,mean_rel_error,rel_mse,rel_rmse,rmse,p99_rel_error,max_rel_error,frac_above_2pct,ssim,pareto";
+pub const CSV_HEADER: &str = "method,parameter_name,parameter,time_s,shadow_rays,light_evals,vpls,mean_rel_error,rel_mse,rel_rmse,rmse,p99_rel_error,max_rel_error,frac_above_2pct,ssim,flip,hdr_flip,pareto";
 
-/// The results as CSV text: [`CSV_HEADER`], then one row per run.
+/// The results as CSV text: [`CSV_HEADER`], then one row per run. `flip` and `hdr_flip` are
+/// empty in a build without ꟻLIP.
 pub fn csv(results: &[RunResult]) -> String {
     let mut s = String::from(CSV_HEADER);
     s.push('\n');
     for r in results {
         let m = &r.metrics;
         s.push_str(&format!(
-            "{},{},{},{:.6},{},{},{},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8},{}\n",
+            "{},{},{},{:.6},{},{},{},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8e},{:.8},{},{},{}\n",
             r.method,
             r.parameter_name,
             r.value_text(),
@@ -356,10 +370,17 @@ pub fn csv(results: &[RunResult]) -> String {
             m.max_rel_error,
             m.frac_above_2pct,
             m.ssim,
+            flip_cell(m.flip),
+            flip_cell(m.hdr_flip),
             r.pareto
         ));
     }
     s
+}
+
+/// A ꟻLIP score as a CSV cell: empty when not computed.
+fn flip_cell(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |v| format!("{v:.8}"))
 }
 
 /// Stages [`csv`] at `path` in `out`.

@@ -65,8 +65,14 @@ pub fn run(
             "--error-scale must be finite and > 0, got {scale}"
         )));
     }
-    // Relative errors, their sorted copy for percentiles and the SSIM luminance planes.
-    check_images(a, b, 32)?;
+    // Relative errors, their sorted copy for percentiles, the SSIM luminance planes and
+    // ꟻLIP's working images (one evaluation per thread).
+    let flip_bytes = if film::flip::AVAILABLE {
+        film::flip::WORKING_BYTES_PER_PIXEL * rayon::current_num_threads() as u64
+    } else {
+        0
+    };
+    check_images(a, b, 32 + flip_bytes)?;
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {

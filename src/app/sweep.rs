@@ -42,6 +42,13 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     if a.repeat == 0 {
         return Err(Error::Usage("--repeat must be at least 1".into()));
     }
+    if !a.metric.available() {
+        return Err(Error::Usage(format!(
+            "--metric {}: ꟻLIP is {}",
+            a.metric.label(),
+            film::flip::UNAVAILABLE
+        )));
+    }
     a.method_flags.check(&a.methods).map_err(Error::Usage)?;
     let settings = a
         .methods
@@ -223,7 +230,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             );
         }
         outln!(
-            "{:<10} {:<13} {:>9} {:>10} {:>13} {:>10} {:>10} {:>8} {:>6}",
+            "{:<10} {:<13} {:>9} {:>10} {:>13} {:>10} {:>10} {:>8} {:>9} {:>6}",
             "method",
             "parameter",
             "value",
@@ -232,11 +239,12 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             "mean err",
             "p99 err",
             "SSIM",
+            "HDR-ꟻLIP",
             "pareto"
         );
         for r in &out.results {
             outln!(
-                "{:<10} {:<13} {:>9} {:>10.3} {:>13} {:>9.3}% {:>9.3}% {:>8.5} {:>6}",
+                "{:<10} {:<13} {:>9} {:>10.3} {:>13} {:>9.3}% {:>9.3}% {:>8.5} {:>9} {:>6}",
                 r.method.name,
                 r.parameter_name,
                 r.value_text(),
@@ -245,6 +253,9 @@ pub fn run(a: &SweepArgs) -> Result<()> {
                 100.0 * r.metrics.mean_rel_error,
                 100.0 * r.metrics.p99_rel_error,
                 r.metrics.ssim,
+                r.metrics
+                    .hdr_flip
+                    .map_or_else(|| "n/a".into(), |v| format!("{v:.5}")),
                 if r.pareto { "*" } else { "" }
             );
         }

@@ -42,6 +42,12 @@ pub fn brute_time_at(results: &[RunResult], e: f64) -> (Option<f64>, f64, f64) {
     (interp, lo, hi)
 }
 
+/// Mean HDR-ꟻLIP (Andersson et al. 2021) as a table cell, `n/a` in a build without ꟻLIP.
+fn hdr_flip_text(m: &crate::film::metrics::DiffMetrics) -> String {
+    m.hdr_flip
+        .map_or_else(|| "n/a".into(), |v| format!("{v:.5}"))
+}
+
 /// The section's Markdown; per-scene CSV and plot under `opts.out` when set.
 pub fn section(
     scenes: &[BenchScene],
@@ -68,6 +74,7 @@ pub fn section(
         "mean rel. err",
         "p99 rel. err",
         "1 − SSIM",
+        "HDR-ꟻLIP",
         "Lightcuts s",
         "brute force s (all VPLs)",
         "speedup vs exact",
@@ -163,6 +170,7 @@ pub fn section(
                 format!("{:.2}%", 100.0 * e),
                 format!("{:.2}%", 100.0 * r.metrics.p99_rel_error),
                 format!("{:.5}", 1.0 - r.metrics.ssim),
+                hdr_flip_text(&r.metrics),
                 format!("{:.3}", r.time_s),
                 format!("{exact:.3}"),
                 format!("{:.1}×", exact / r.time_s),
@@ -176,9 +184,11 @@ pub fn section(
             .filter(|r| r.method == &crate::solver::brute::METHOD)
             .map(|r| {
                 format!(
-                    "{} → {:.2}% in {:.3} s",
+                    "{} → {:.2}%, 1 − SSIM {:.5}, HDR-ꟻLIP {} in {:.3} s",
                     r.value_text(),
                     100.0 * r.metrics.mean_rel_error,
+                    1.0 - r.metrics.ssim,
+                    hdr_flip_text(&r.metrics),
                     r.time_s
                 )
             })
@@ -188,6 +198,7 @@ pub fn section(
             String::new(),
             String::new(),
             format!("brute force, VPL fraction: {}", curve.join("; ")),
+            String::new(),
             String::new(),
             String::new(),
             String::new(),

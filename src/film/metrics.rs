@@ -19,7 +19,12 @@
 //! - `rmse = sqrt(mean over pixels and channels of (a_c − b_c)²)`;
 //!   `rel_rmse = sqrt(mean_p ‖a_p − b_p‖²) / max(sqrt(mean_p ‖b_p‖²), 1e-12)`.
 //! - `ssim`: mean structural similarity of the tone-mapped luminance, 1 for identical
-//!   images (perceptual; definition, tone mapping and why not ꟻLIP in [`super::ssim`]).
+//!   images (perceptual; definition and tone mapping in [`super::ssim`]).
+//! - `flip`: mean LDR-ꟻLIP (Andersson et al., HPG 2020) of the images as `out.png` shows
+//!   them (exposure 0, clamped, sRGB); `hdr_flip`: mean HDR-ꟻLIP (Andersson et al.,
+//!   Eurographics 2021) of the linear images over the exposures the reference needs. Both in
+//!   [0, 1], 0 for identical images; `None` (JSON `null`) in a build without the `flip`
+//!   feature. Definitions and deviations in [`super::flip`].
 //! - `mean_rgb_a`, `mean_rgb_b`: mean colour of each image over its own finite pixels.
 //!
 //! **Non-finite values.** A pixel with a NaN or infinite channel in `a` or in `b` counts with
@@ -59,6 +64,10 @@ pub struct DiffMetrics {
     pub frac_above_2pct: f64,
     /// Mean SSIM of the tone-mapped luminance (1 = identical); see [`super::ssim`].
     pub ssim: f64,
+    /// Mean LDR-ꟻLIP at exposure 0, in [0, 1] (0 = identical); see [`super::flip`].
+    pub flip: Option<f64>,
+    /// Mean HDR-ꟻLIP, in [0, 1] (0 = identical); see [`super::flip`].
+    pub hdr_flip: Option<f64>,
     pub mean_rgb_a: [f64; 3],
     pub mean_rgb_b: [f64; 3],
     /// The denominator guard `g` that was used.
@@ -100,6 +109,8 @@ impl DiffMetrics {
             ),
             format!("frac_above_2pct: {:.6}", self.frac_above_2pct),
             format!("ssim: {:.6}", self.ssim),
+            format!("flip: {}", flip_text(self.flip)),
+            format!("hdr_flip: {}", flip_text(self.hdr_flip)),
             format!("mean_rgb_a: {}", rgb(self.mean_rgb_a)),
             format!("mean_rgb_b: {}", rgb(self.mean_rgb_b)),
             format!("guard: {:.6e}", self.guard),
@@ -109,6 +120,14 @@ impl DiffMetrics {
         .join("\n")
             + "\n"
     }
+}
+
+/// A ꟻLIP score for the text report, or why there is none.
+fn flip_text(v: Option<f64>) -> String {
+    v.map_or_else(
+        || super::flip::UNAVAILABLE.to_string(),
+        |v| format!("{v:.6}"),
+    )
 }
 
 /// Sum of absolute channel values, in f64.
@@ -175,6 +194,7 @@ fn finite_mean(film: &Film) -> [f64; 3] {
 pub fn diff(a: &Film, b_reference: &Film) -> Result<DiffMetrics, DiffError> {
     let b = b_reference;
     let (mut errors, guard) = relative_errors(a, b)?;
+    let flip = super::flip::scores(a, b);
     let n = errors.len();
     let argmax = errors
         .iter()
@@ -242,6 +262,8 @@ pub fn diff(a: &Film, b_reference: &Film) -> Result<DiffMetrics, DiffError> {
         max_rel_error_at,
         frac_above_2pct,
         ssim: super::ssim::ssim(a, b),
+        flip: flip.map(|f| f.flip),
+        hdr_flip: flip.map(|f| f.hdr_flip),
         mean_rgb_a: finite_mean(a),
         mean_rgb_b: finite_mean(b),
         guard,
@@ -461,7 +483,7 @@ mod tests {
     fn text_report_has_one_metric_per_line() {
         let b = gradient(4, 4);
         let text = diff(&b, &b).unwrap().to_text();
-        assert_eq!(text.lines().count(), 14);
+        assert_eq!(text.lines().count(), 16);
         assert!(text.lines().all(|l| l.contains(": ")));
         assert!(text.contains("mean_rel_error: 0.000000"));
     }

@@ -14,14 +14,12 @@
 //! and the image score is the mean over all pixels (their MSSIM, eq. 17): 1 for identical
 //! images, lower the more their local structure, contrast and brightness differ.
 //!
-//! # Why SSIM and not ꟻLIP
+//! # SSIM beside ꟻLIP
 //!
-//! ꟻLIP (Andersson et al., HPG 2020) is the metric the issue asks for first. Its Rust crate
-//! (`nv-flip` 0.1.2, with `nv-flip-sys` 0.1.1) wraps NVIDIA's C++ sources and compiles them
-//! with a C++17 compiler at build time, and it has not been released since 2023; a hand
-//! port of ꟻLIP's colour pipeline and feature filters would be a second renderer-sized
-//! task. SSIM is the most widely used full-reference perceptual metric, small enough to
-//! implement here exactly, and its parameters are fixed by the paper.
+//! ꟻLIP and HDR-ꟻLIP ([`super::flip`]) model what a viewer sees when flipping between the
+//! images; SSIM is kept beside them as the most widely used full-reference metric, exact
+//! here, cheap, and available in every build (ꟻLIP needs the `flip` feature and a C++
+//! compiler).
 //!
 //! # Deviations, on purpose
 //!

@@ -349,3 +349,177 @@ fn reference_renders_load() {
         );
     }
 }
+
+/// A smooth HDR test scene: a colour gradient with a few very bright "light" pixels.
+fn bright_scene(w: usize, h: usize) -> Film {
+    let mut f = Film::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let u = x as f32 / w as f32;
+            let v = y as f32 / h as f32;
+            f.set(x, y, Vec3::new(0.05 + u, 0.1 + 0.5 * v, 0.2 * (u + v)));
+        }
+    }
+    for x in w / 4..w / 2 {
+        f.set(x, 1, Vec3::splat(5.0e4));
+    }
+    f
+}
+
+/// `film` plus uniform noise of relative `amplitude`, from a fixed hash per pixel and channel.
+fn noisy(film: &Film, amplitude: f32) -> Film {
+    let mut out = film.clone();
+    for (i, p) in out.pixels.iter_mut().enumerate() {
+        let n = |c: u32| {
+            let k = (i as u32).wrapping_mul(0x9E37_79B9) ^ c.wrapping_mul(0x85EB_CA6B);
+            let k = (k ^ (k >> 15)).wrapping_mul(0x2C1B_3C6D);
+            (k ^ (k >> 12)) as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        *p *= Vec3::new(
+            1.0 + amplitude * n(0),
+            1.0 + amplitude * n(1),
+            1.0 + amplitude * n(2),
+        );
+    }
+    out
+}
+
+#[test]
+fn aces_tone_map_by_hand() {
+    // Narkowicz's fit at 0.6·x: t(1) = (0.9036 + 0.018) / (0.8748 + 0.354 + 0.14).
+    assert!((flip::aces(1.0) - 0.9216 / 1.3688).abs() < 1e-12);
+    assert_eq!(flip::aces(0.0), 0.0);
+    assert_eq!(flip::aces(-3.0), 0.0);
+    assert_eq!(flip::aces(f64::NAN), 0.0);
+    assert_eq!(flip::aces(f64::INFINITY), 1.0);
+    assert!(flip::aces(1e30) <= 1.0);
+    // t⁻¹(0.85): root of 0.16002 x² − 0.2829 x − 0.119 = 0, x ≈ 2.118872.
+    let x0 = flip::aces_inverse(flip::TARGET);
+    assert!((x0 - 2.118_872_3).abs() < 1e-6, "{x0}");
+    assert!((flip::aces(x0) - 0.85).abs() < 1e-12);
+    // Monotone on a wide range.
+    let xs: Vec<f64> = (0..200).map(|i| 1e-4 * 1.1f64.powi(i)).collect();
+    assert!(xs.windows(2).all(|w| flip::aces(w[0]) <= flip::aces(w[1])));
+}
+
+#[test]
+fn hdr_flip_exposures_by_hand() {
+    // Luminances 1, 1, 1, 4, 4 (grey pixels: Y equals the value). Y_max = 4, median = 1.
+    let grey = Vec3::splat;
+    let f = grey_ramp();
+    let x0 = flip::aces_inverse(flip::TARGET);
+    let (start, stop) = flip::exposure_range(&f);
+    assert!((start - (x0 / 4.0).log2()).abs() < 1e-6, "{start}");
+    assert!((stop - x0.log2()).abs() < 1e-6, "{stop}");
+    // Two stops apart: max(2, ⌈2⌉) = 2 exposures, the range's ends.
+    let e = flip::exposures(&f);
+    assert_eq!(e.len(), 2);
+    assert!((e[0] - start).abs() < 1e-12 && (e[1] - stop).abs() < 1e-12);
+    // 5.5 stops (Y_max = 2^5.5 · Y_med): ⌈5.5⌉ = 6 exposures, evenly spaced.
+    let big = 2f32.powf(5.5);
+    let f = Film::from_pixels(3, 1, vec![grey(1.0), grey(1.0), grey(big)]).unwrap();
+    let e = flip::exposures(&f);
+    assert_eq!(e.len(), 6);
+    let step = e[1] - e[0];
+    assert!((step - 1.1).abs() < 1e-5, "{step}");
+    // All-black reference: exposure 0 twice. Mostly black: the median of the lit pixels.
+    assert_eq!(flip::exposures(&Film::new(3, 3)), vec![0.0, 0.0]);
+    let mut dark = Film::new(4, 4);
+    dark.set(0, 0, grey(2.0));
+    let (start, stop) = flip::exposure_range(&dark);
+    assert!(start.is_finite() && stop.is_finite() && (stop - start).abs() < 1e-12);
+    // Non-finite reference pixels are left out.
+    let mut odd = grey_ramp();
+    odd.pixels.push(Vec3::new(f32::INFINITY, 0.0, 0.0));
+    odd.width = 6;
+    assert_eq!(
+        flip::exposure_range(&odd),
+        flip::exposure_range(&grey_ramp())
+    );
+}
+
+/// Five grey pixels of luminance 1, 4, 1, 4, 1.
+fn grey_ramp() -> Film {
+    Film::from_pixels(5, 1, [1.0, 4.0, 1.0, 4.0, 1.0].map(Vec3::splat).to_vec()).unwrap()
+}
+
+#[test]
+fn flip_of_identical_images_is_zero() {
+    let b = bright_scene(40, 24);
+    let m = metrics::diff(&b, &b).unwrap();
+    if !flip::AVAILABLE {
+        assert_eq!((m.flip, m.hdr_flip), (None, None));
+        assert!(m.to_text().contains("flip: unavailable"));
+        return;
+    }
+    assert_eq!(m.flip, Some(0.0));
+    assert_eq!(m.hdr_flip, Some(0.0));
+    let json = serde_json::to_value(&m).unwrap();
+    assert_eq!(json["hdr_flip"].as_f64(), Some(0.0));
+}
+
+#[test]
+fn flip_grows_with_noise_and_stays_in_unit_range() {
+    if !flip::AVAILABLE {
+        return;
+    }
+    let b = bright_scene(48, 32);
+    let score = |amp: f32| flip::scores(&noisy(&b, amp), &b).unwrap();
+    let (lo, hi) = (score(0.03), score(0.3));
+    for s in [lo, hi] {
+        // ꟻLIP's per-pixel error lies in [0, 1] (Andersson et al. 2020), so does its mean.
+        for v in [s.flip, s.hdr_flip] {
+            assert!(v.is_finite() && (0.0..=1.0).contains(&v), "{s:?}");
+        }
+    }
+    assert!(lo.flip > 0.0 && lo.hdr_flip > 0.0, "{lo:?}");
+    assert!(hi.flip > lo.flip, "{lo:?} vs {hi:?}");
+    assert!(hi.hdr_flip > lo.hdr_flip, "{lo:?} vs {hi:?}");
+    // Black against white: a large error, still at most 1.
+    let black = Film::new(16, 16);
+    let mut white = Film::new(16, 16);
+    white.pixels.fill(Vec3::ONE);
+    let bw = flip::scores(&black, &white).unwrap();
+    assert!(bw.flip > 0.5 && bw.flip <= 1.0, "{bw:?}");
+    assert!(bw.hdr_flip > 0.5 && bw.hdr_flip <= 1.0, "{bw:?}");
+}
+
+#[test]
+fn hdr_flip_is_finite_with_very_bright_pixels() {
+    if !flip::AVAILABLE {
+        return;
+    }
+    let mut b = bright_scene(32, 32);
+    b.set(5, 20, Vec3::new(3.0e8, 1.0e8, 2.0e7));
+    let mut a = noisy(&b, 0.1);
+    a.set(30, 30, Vec3::splat(1.0e9));
+    let n = flip::exposures(&b).len();
+    assert!((2..=flip::MAX_EXPOSURES).contains(&n), "{n}");
+    let s = flip::scores(&a, &b).unwrap();
+    assert!(
+        s.hdr_flip.is_finite() && s.hdr_flip > 0.0 && s.hdr_flip <= 1.0,
+        "{s:?}"
+    );
+    assert!(
+        s.flip.is_finite() && s.flip >= 0.0 && s.flip <= 1.0,
+        "{s:?}"
+    );
+}
+
+#[test]
+fn flip_counts_nonfinite_pixels_as_full_error() {
+    if !flip::AVAILABLE {
+        return;
+    }
+    let b = bright_scene(20, 20);
+    let mut a = b.clone();
+    a.set(3, 4, Vec3::new(f32::NAN, 0.0, 0.0));
+    a.set(10, 10, Vec3::new(0.0, f32::INFINITY, 0.0));
+    let s = flip::scores(&a, &b).unwrap();
+    let floor = 2.0 / 400.0;
+    assert!(s.flip >= floor && s.hdr_flip >= floor, "{s:?}");
+    assert!(s.flip <= 1.0 && s.hdr_flip <= 1.0, "{s:?}");
+    // The same, with the broken pixels in the reference.
+    let s = flip::scores(&b, &a).unwrap();
+    assert!(s.flip >= floor && s.hdr_flip.is_finite(), "{s:?}");
+}
