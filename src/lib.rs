@@ -44,6 +44,10 @@
 //!   Error Visibility to Structural Similarity", IEEE TIP 2004 — SSIM ([`film::ssim`]).
 //! - E. Reinhard, M. Stark, P. Shirley, J. Ferwerda, "Photographic Tone Reproduction for
 //!   Digital Images", SIGGRAPH 2002 — the tone mapping before SSIM.
+//! - P. Andersson, J. Nilsson, T. Akenine-Möller, M. Oskarsson, K. Åström, M. D. Fairchild,
+//!   "ꟻLIP: A Difference Evaluator for Alternating Images", HPG 2020, and P. Andersson,
+//!   J. Nilsson, P. Shirley, T. Akenine-Möller, "Visualizing Errors in Rendered High Dynamic
+//!   Range Images", Eurographics 2021 short papers — ꟻLIP and HDR-ꟻLIP ([`film::flip`]).
 //! - M. Hašan, F. Pellacini, K. Bala, "Matrix Row-Column Sampling for the Many-Light
 //!   Problem", SIGGRAPH 2007 ([`solver::mrcs`], [`solver::matrix`]).
 //! - J. Ou, F. Pellacini, "LightSlice: Matrix Slice Sampling for the Many-Lights Problem",

@@ -253,6 +253,65 @@ fn info_and_diff_run() {
     assert!(res.status.success());
     let v: serde_json::Value = serde_json::from_slice(&res.stdout).expect("json");
     assert_eq!(v["mean_rel_error"].as_f64(), Some(0.0));
+    let flip = manylight::film::flip::AVAILABLE.then_some(0.0);
+    assert_eq!(v["flip"].as_f64(), flip, "{v}");
+    assert_eq!(v["hdr_flip"].as_f64(), flip, "{v}");
+}
+
+/// `diff` prints ꟻLIP and HDR-ꟻLIP as text: a noisier image scores higher.
+#[test]
+fn diff_prints_flip_and_hdr_flip() {
+    use glam::Vec3;
+    use manylight::film::{write_exr, Film};
+    let dir = scratch("diff_flip");
+    let mut b = Film::new(24, 16);
+    for (i, p) in b.pixels.iter_mut().enumerate() {
+        *p = Vec3::new(0.2 + (i % 24) as f32 / 24.0, 0.3, 0.1);
+    }
+    b.pixels[3] = Vec3::splat(1.0e5);
+    let noisy = |amp: f32| {
+        let mut a = b.clone();
+        for (i, p) in a.pixels.iter_mut().enumerate() {
+            *p *= 1.0 + amp * if (i * 7919) % 3 == 0 { 1.0 } else { -0.5 };
+        }
+        a
+    };
+    write_exr(&dir.join("b.exr"), &b, &[]).expect("write");
+    write_exr(&dir.join("low.exr"), &noisy(0.05), &[]).expect("write");
+    write_exr(&dir.join("high.exr"), &noisy(0.4), &[]).expect("write");
+    let text = |name: &str| {
+        let res = manylight()
+            .arg("diff")
+            .arg(dir.join(name))
+            .arg(dir.join("b.exr"))
+            .output()
+            .expect("run");
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        String::from_utf8_lossy(&res.stdout).into_owned()
+    };
+    let value = |text: &str, key: &str| -> Option<f64> {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("{key}: ")))
+            .unwrap_or_else(|| panic!("no {key} in {text}"));
+        line[key.len() + 2..].parse().ok()
+    };
+    let (low, high) = (text("low.exr"), text("high.exr"));
+    if !manylight::film::flip::AVAILABLE {
+        assert!(low.contains("hdr_flip: unavailable"), "{low}");
+        return;
+    }
+    for key in ["flip", "hdr_flip"] {
+        let (l, h) = (value(&low, key), value(&high, key));
+        let (Some(l), Some(h)) = (l, h) else {
+            panic!("{key}: {low}");
+        };
+        assert!(0.0 < l && l < h && h <= 1.0, "{key}: {l} vs {h}");
+    }
 }
 
 /// Lightcuts: bit-identical for 1 and 2 threads; the cut and bound images are written.

@@ -111,12 +111,26 @@ fn sweep_writes_csv_plot_and_reference() {
         assert!(num(r, "shadow_rays") > 0.0);
         let s = num(r, "ssim");
         assert!(s > 0.0 && s <= 1.0 + 1e-12, "ssim {s}");
+        if manylight::film::flip::AVAILABLE {
+            for k in ["flip", "hdr_flip"] {
+                let v = num(r, k);
+                assert!((0.0..=1.0).contains(&v), "{k} {v}");
+            }
+        } else {
+            assert_eq!((r["flip"].as_str(), r["hdr_flip"].as_str()), ("", ""));
+        }
     }
     // Brute force over all VPLs is the reference: zero error, SSIM 1.
     let full = &rows[3];
     assert_eq!(num(full, "mean_rel_error"), 0.0);
     assert_eq!(num(full, "max_rel_error"), 0.0);
     assert!((num(full, "ssim") - 1.0).abs() < 1e-8);
+    if manylight::film::flip::AVAILABLE {
+        assert_eq!(num(full, "hdr_flip"), 0.0);
+        assert_eq!(num(full, "flip"), 0.0);
+        // Fewer lights: more noise, larger HDR-ꟻLIP.
+        assert!(num(&rows[0], "hdr_flip") > num(&rows[2], "hdr_flip"));
+    }
     assert_eq!(num(full, "vpls"), 2001.0, "{full:?}");
     // Fewer lights and looser thresholds cost accuracy.
     assert!(num(&rows[0], "mean_rel_error") > num(&rows[2], "mean_rel_error"));
@@ -203,6 +217,40 @@ fn sweep_with_given_reference_matches() {
         assert_eq!(rows[0][k], own[0][k], "{k}");
     }
     check_png(&second.join("error_vs_time.png"));
+}
+
+/// `--metric hdr-flip` ranks by HDR-ꟻLIP; without the `flip` feature it is refused.
+#[test]
+fn sweep_by_hdr_flip() {
+    let dir = scratch("sweep_hdr_flip");
+    let res = sweep(
+        &dir,
+        &[
+            "--methods",
+            "brute,lightcuts",
+            "--values",
+            "brute=0.0625,1",
+            "--values",
+            "lightcuts=0.02",
+            "--metric",
+            "hdr-flip",
+        ],
+        &[],
+    );
+    let err = String::from_utf8_lossy(&res.stderr);
+    if !manylight::film::flip::AVAILABLE {
+        assert_eq!(res.status.code(), Some(2), "{err}");
+        assert!(err.contains("unavailable"), "{err}");
+        return;
+    }
+    assert!(res.status.success(), "{err}");
+    let rows = read_csv(&dir.join("results.csv"));
+    assert_eq!(rows.len(), 3);
+    // The reference run has HDR-ꟻLIP 0 and is on the front by it.
+    assert_eq!(num(&rows[1], "hdr_flip"), 0.0);
+    assert_eq!(rows[1]["pareto"], "true");
+    assert!(num(&rows[0], "hdr_flip") > 0.0);
+    check_png(&dir.join("error_vs_time.png"));
 }
 
 /// Bad sweep input: exit 2, one line naming what is wrong, no results written.
@@ -294,6 +342,14 @@ fn diff_error_image_and_metrics_by_hand() {
     assert!(close(get("frac_above_2pct"), 0.5));
     let ssim = get("ssim");
     assert!(ssim < 1.0 && ssim > 0.0, "{ssim}");
+    if manylight::film::flip::AVAILABLE {
+        for k in ["flip", "hdr_flip"] {
+            let f = get(k);
+            assert!(f > 0.0 && f <= 1.0, "{k} {f}");
+        }
+    } else {
+        assert!(v["flip"].is_null() && v["hdr_flip"].is_null(), "{v}");
+    }
     let img = image::open(&png).expect("error image").to_rgb8();
     assert_eq!(img.dimensions(), (4, 1));
     for (x, &ex) in e.iter().enumerate() {
