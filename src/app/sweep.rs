@@ -43,9 +43,12 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         return Err(Error::Usage("--repeat must be at least 1".into()));
     }
     if !a.metric.available() {
+        let name = clap::ValueEnum::to_possible_value(&a.metric).map_or_else(
+            || a.metric.label().to_string(),
+            |v| v.get_name().to_string(),
+        );
         return Err(Error::Usage(format!(
-            "--metric {}: ꟻLIP is {}",
-            a.metric.label(),
+            "--metric {name}: ꟻLIP is {}",
             film::flip::UNAVAILABLE
         )));
     }
