@@ -83,6 +83,7 @@ pub mod part;
 pub mod plot;
 pub mod pool;
 pub mod prep;
+pub mod provenance;
 pub mod reference;
 pub mod render;
 pub mod report;

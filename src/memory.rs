@@ -194,6 +194,32 @@ pub fn check_for(e: &Estimate, what: &str, path: &std::path::Path) -> Result<()>
     })
 }
 
+/// A `/proc/self/status` field in bytes (its values are in kB).
+fn status_bytes(field: &str) -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with(field))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Peak resident set size of this process in bytes (`VmHWM` of `/proc/self/status`),
+/// `None` where there is no procfs.
+pub fn peak_rss() -> Option<u64> {
+    status_bytes("VmHWM:")
+}
+
+/// Current resident set size in bytes (`VmRSS`).
+pub fn current_rss() -> Option<u64> {
+    status_bytes("VmRSS:")
+}
+
+/// Resets the peak resident set size to the current one (Linux ≥ 4.0: writing `5` to
+/// `/proc/self/clear_refs`), so the next [`peak_rss`] is the peak of what follows; whether
+/// it worked.
+pub fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,6 +2,7 @@
 //! metadata are both made from a [`RenderReport`], so the two never disagree.
 
 use crate::light::clamp::ClampReport;
+use crate::provenance::Provenance;
 use crate::render::{RenderConfig, RenderOutput, Timings};
 use crate::scene::{Scene, VplDistribution};
 use crate::solver::cut::spot::SpotMode;
@@ -45,6 +46,8 @@ pub struct GatherReport {
 /// A render's statistics: the stats JSON as a type.
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderReport {
+    /// [`crate::provenance::SCHEMA_VERSION`].
+    pub schema_version: u32,
     pub method: &'static str,
     /// The method's settings ([`crate::solver::SettingsData::to_json`]): those rendered
     /// with, after `--target-error`'s choice.
@@ -73,6 +76,8 @@ pub struct RenderReport {
     pub clamping: Option<ClampReport>,
     pub effects: Vec<&'static str>,
     pub gather_points: GatherReport,
+    /// Program, command line, machine, times, peak memory and input digests.
+    pub provenance: Provenance,
     /// The method's own figures (cut sizes, matrix sizes, …), at the top level.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
@@ -85,6 +90,7 @@ impl RenderReport {
         cfg: &RenderConfig,
         out: &RenderOutput,
         part: Option<String>,
+        provenance: Provenance,
     ) -> RenderReport {
         let l = &out.lights;
         let generated = cfg.load_vpls.is_none();
@@ -92,6 +98,8 @@ impl RenderReport {
         let per_pixel = |n: usize| n as f64 / pixels;
         let g = &out.generate;
         RenderReport {
+            schema_version: crate::provenance::SCHEMA_VERSION,
+            provenance,
             method: out.settings.method().name,
             settings: out.settings.to_json(),
             target_error: out.pilot.clone(),
@@ -171,6 +179,7 @@ impl RenderReport {
         ]
         .into_iter()
         .map(|(k, v)| (format!("manylight.{k}"), v))
+        .chain(self.provenance.exr_metadata())
         .collect()
     }
 

@@ -21,6 +21,7 @@ mod outputs;
 mod parts;
 mod pbrt;
 mod properties;
+mod provenance;
 mod reconstruct;
 mod solvers;
 mod stochastic;

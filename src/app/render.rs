@@ -67,6 +67,8 @@ fn target_error(flag: Option<f64>) -> Result<Option<f64>> {
 /// A render ready to run: everything checked, every output declared.
 pub struct RenderJob<'a> {
     args: &'a RenderArgs,
+    /// When the command started (the provenance's start time).
+    start: std::time::SystemTime,
     scene: Scene,
     cfg: RenderConfig,
     /// `(K, N)` of `--part K/N`.
@@ -79,6 +81,7 @@ impl<'a> RenderJob<'a> {
     /// Loads the scene and validates the arguments against it; refuses outputs that
     /// clash with an input or with each other before anything is rendered.
     pub fn new(a: &'a RenderArgs) -> Result<RenderJob<'a>> {
+        let start = std::time::SystemTime::now();
         if !a.exposure.is_finite() {
             return Err(Error::Usage("--exposure must be finite".into()));
         }
@@ -142,6 +145,7 @@ impl<'a> RenderJob<'a> {
         }
         Ok(RenderJob {
             args: a,
+            start,
             scene,
             cfg,
             part,
@@ -162,7 +166,15 @@ impl<'a> RenderJob<'a> {
         ));
         let out = render::render(scene, &self.cfg, &pb)?;
         pb.finish_and_clear();
-        let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone());
+        let inputs: Vec<&std::path::Path> = scene
+            .inputs
+            .iter()
+            .chain(&a.load_vpls)
+            .chain(&a.load_prep)
+            .map(PathBuf::as_path)
+            .collect();
+        let provenance = crate::provenance::Provenance::new(self.start, &inputs)?;
+        let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone(), provenance);
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
         film::stage_exr(files, &a.out, &out.film, &meta)?;

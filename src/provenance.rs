@@ -1,0 +1,175 @@
+//! Where a render came from: the program (version and build commit), the command line,
+//! the machine and threads, when it ran, its peak memory and a SHA-256 of every input, so
+//! that `sha256sum` confirms the files a result was made from.
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
+
+/// The version of the stats JSON's layout; raised when a key changes meaning or goes.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// One input file and its digest.
+#[derive(Clone, Debug, Serialize)]
+pub struct InputHash {
+    pub path: PathBuf,
+    pub bytes: u64,
+    /// Lower-case hex, as `sha256sum` prints it.
+    pub sha256: String,
+}
+
+/// The provenance block of the stats JSON.
+#[derive(Clone, Debug, Serialize)]
+pub struct Provenance {
+    pub version: &'static str,
+    /// The git commit the binary was built from (`-modified` when the tree had changes).
+    pub commit: &'static str,
+    pub command_line: Vec<String>,
+    pub host: String,
+    pub threads: usize,
+    /// UTC, RFC 3339.
+    pub start: String,
+    pub end: String,
+    /// Peak resident set size (Linux `VmHWM`), when known.
+    pub peak_memory_bytes: Option<u64>,
+    pub inputs: Vec<InputHash>,
+}
+
+/// The SHA-256 of the file at `path` and its length, read in 1 MiB pieces.
+pub fn hash_file(path: &Path) -> Result<InputHash> {
+    let io = |e: std::io::Error| Error::Io {
+        path: path.to_path_buf(),
+        source: e,
+    };
+    let mut f = std::fs::File::open(path).map_err(io)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    let mut bytes = 0u64;
+    loop {
+        let n = f.read(&mut buf).map_err(io)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+        bytes += n as u64;
+    }
+    let sha256 = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    Ok(InputHash {
+        path: path.to_path_buf(),
+        bytes,
+        sha256,
+    })
+}
+
+/// `t` as an RFC 3339 UTC timestamp with seconds (`2026-12-17T02:49:34Z`).
+pub fn rfc3339(t: SystemTime) -> String {
+    let secs = t
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (H. Hinnant's days-from-civil inverse).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// This machine's host name (`/proc/sys/kernel/hostname`, else `HOSTNAME`), or `unknown`.
+pub fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+impl Provenance {
+    /// The provenance of a run that started at `start` and read `inputs` (each hashed
+    /// now; a duplicate path once).
+    pub fn new(start: SystemTime, inputs: &[&Path]) -> Result<Provenance> {
+        let mut hashed: Vec<InputHash> = Vec::new();
+        for p in inputs {
+            if !hashed.iter().any(|h| h.path == *p) {
+                hashed.push(hash_file(p)?);
+            }
+        }
+        Ok(Provenance {
+            version: env!("CARGO_PKG_VERSION"),
+            commit: env!("MANYLIGHT_COMMIT"),
+            command_line: std::env::args().collect(),
+            host: host(),
+            threads: rayon::current_num_threads(),
+            start: rfc3339(start),
+            end: rfc3339(SystemTime::now()),
+            peak_memory_bytes: crate::memory::peak_rss(),
+            inputs: hashed,
+        })
+    }
+
+    /// The EXR attributes: `manylight.version`, `.commit`, `.host`, `.start`, `.end` and
+    /// `manylight.inputs` (a JSON list of `{path, sha256}`).
+    pub fn exr_metadata(&self) -> Vec<(String, String)> {
+        let inputs: Vec<serde_json::Value> = self
+            .inputs
+            .iter()
+            .map(|i| serde_json::json!({ "path": i.path, "sha256": i.sha256 }))
+            .collect();
+        vec![
+            ("manylight.version".into(), self.version.into()),
+            ("manylight.commit".into(), self.commit.into()),
+            ("manylight.host".into(), self.host.clone()),
+            ("manylight.start".into(), self.start.clone()),
+            ("manylight.end".into(), self.end.clone()),
+            (
+                "manylight.inputs".into(),
+                serde_json::Value::from(inputs).to_string(),
+            ),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn rfc3339_by_hand() {
+        let at = |s: u64| rfc3339(SystemTime::UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01T00:00:00Z");
+        // 2000-02-29 12:34:56 UTC (a leap day), and 2026-12-17 02:49:34 UTC.
+        assert_eq!(at(951_827_696), "2000-02-29T12:34:56Z");
+        assert_eq!(at(1_797_475_774), "2026-12-17T02:49:34Z");
+    }
+
+    #[test]
+    fn sha256_of_known_text() {
+        let dir = std::env::temp_dir().join(format!("manylight-sha-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let p = dir.join("abc.txt");
+        std::fs::write(&p, "abc").expect("write");
+        let h = hash_file(&p).expect("hash");
+        // FIPS 180-2, appendix B.1.
+        assert_eq!(
+            h.sha256,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(h.bytes, 3);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -1,0 +1,94 @@
+//! The provenance of a render: every input's SHA-256 in the stats JSON and the EXR header
+//! equals what `sha256sum` prints for the file; version, commit, command line, host,
+//! threads, times and peak memory are recorded.
+
+use crate::cli::{manylight, scratch};
+use crate::common::*;
+use std::process::Command;
+
+fn sha256sum(path: &std::path::Path) -> String {
+    let out = Command::new("sha256sum")
+        .arg(path)
+        .output()
+        .expect("sha256sum");
+    assert!(out.status.success());
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .next()
+        .expect("digest")
+        .to_string()
+}
+
+#[test]
+fn recorded_input_digests_are_sha256sums() {
+    let dir = scratch("provenance");
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let small = ["--width", "16", "--height", "16", "--vpls", "200", "-q"];
+    let vpls = dir.join("lights.vpl");
+    manylight()
+        .arg("render")
+        .arg(&scene)
+        .args(small)
+        .arg("-o")
+        .arg(dir.join("a.exr"))
+        .arg("--save-vpls")
+        .arg(&vpls)
+        .run_ok();
+    let out = dir.join("b.exr");
+    let res = manylight()
+        .args(["--threads", "2", "render"])
+        .arg(&scene)
+        .args(small)
+        .arg("--load-vpls")
+        .arg(&vpls)
+        .arg("-o")
+        .arg(&out)
+        .args(["--stats", "-"])
+        .run_ok();
+    let stats: serde_json::Value = serde_json::from_slice(&res.stdout).expect("json");
+    assert_eq!(stats["schema_version"], 1);
+    let p = &stats["provenance"];
+    let inputs = p["inputs"].as_array().expect("inputs");
+    // The scene file, its OBJ and MTL, and the VPL file.
+    assert!(inputs.len() >= 4, "{inputs:?}");
+    let mut saw_vpls = false;
+    for i in inputs {
+        let path = std::path::PathBuf::from(i["path"].as_str().expect("path"));
+        assert_eq!(
+            i["sha256"].as_str(),
+            Some(sha256sum(&path).as_str()),
+            "{path:?}"
+        );
+        let len = std::fs::metadata(&path).expect("input").len();
+        assert_eq!(i["bytes"].as_u64(), Some(len));
+        saw_vpls |= path == vpls;
+    }
+    assert!(saw_vpls, "the loaded VPL file is an input");
+    assert_eq!(p["threads"], 2);
+    assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+    assert!(p["commit"].as_str().is_some_and(|c| !c.is_empty()));
+    assert!(p["command_line"]
+        .as_array()
+        .is_some_and(|a| a.iter().any(|x| x == "--load-vpls")));
+    for k in ["start", "end"] {
+        let t = p[k].as_str().expect(k);
+        assert!(
+            t.len() == 20 && t.ends_with('Z') && t.as_bytes()[10] == b'T',
+            "{t}"
+        );
+    }
+    assert!(p["start"].as_str() <= p["end"].as_str());
+    // The EXR header carries the same digests.
+    let meta = manylight::film::read_exr_metadata(&out).expect("metadata");
+    let get = |k: &str| meta.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
+    let listed: serde_json::Value =
+        serde_json::from_str(&get("manylight.inputs").expect("inputs attribute")).expect("json");
+    for i in listed.as_array().expect("list") {
+        let path = std::path::PathBuf::from(i["path"].as_str().expect("path"));
+        assert_eq!(i["sha256"].as_str(), Some(sha256sum(&path).as_str()));
+    }
+    assert_eq!(
+        get("manylight.version").as_deref(),
+        Some(env!("CARGO_PKG_VERSION"))
+    );
+}
