@@ -92,3 +92,36 @@ fn recorded_input_digests_are_sha256sums() {
         Some(env!("CARGO_PKG_VERSION"))
     );
 }
+
+/// With standard error redirected (a batch log), a render prints plain progress lines at
+/// the interval asked for; `-q` prints none.
+#[test]
+fn logs_show_progress_lines() {
+    let dir = scratch("progress_lines");
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let run = |quiet: bool| {
+        let mut c = manylight();
+        c.env("MANYLIGHT_PROGRESS_SECONDS", "0.1")
+            .args(["render"])
+            .arg(&scene)
+            .args(["--method", "brute", "--width", "64", "--height", "64"])
+            .args(["--vpls", "4000", "-o"])
+            .arg(dir.join("a.exr"));
+        if quiet {
+            c.arg("-q");
+        }
+        let res = c.run_ok();
+        String::from_utf8_lossy(&res.stderr).into_owned()
+    };
+    let log = run(false);
+    let lines: Vec<&str> = log
+        .lines()
+        .filter(|l| l.starts_with("manylight: progress: "))
+        .collect();
+    assert!(lines.len() >= 2, "{log}");
+    assert!(
+        lines.iter().all(|l| l.contains("% (") && l.contains("eta")),
+        "{log}"
+    );
+    assert!(!run(true).contains("progress"));
+}

@@ -74,9 +74,17 @@ pub fn backend_kind(arg: Option<BackendArg>, quiet: bool) -> Result<BackendKind>
     })
 }
 
+/// A progress bar on a terminal; when standard error is a file or a pipe (a batch job's
+/// log), plain lines at a steady interval instead ([`log_progress`]); nothing when quiet.
 pub fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
+    if quiet {
         return ProgressBar::hidden();
+    }
+    if !std::io::stderr().is_terminal() {
+        let pb = ProgressBar::hidden();
+        pb.set_length(len);
+        log_progress(&pb, progress_interval());
+        return pb;
     }
     let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
     if let Ok(style) = ProgressStyle::with_template(
@@ -85,6 +93,52 @@ pub fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
         pb.set_style(style.progress_chars("=> "));
     }
     pb
+}
+
+/// Seconds between progress lines in a log: `MANYLIGHT_PROGRESS_SECONDS` (0.1 to 3600),
+/// else 10.
+pub fn progress_interval() -> std::time::Duration {
+    let s = std::env::var("MANYLIGHT_PROGRESS_SECONDS")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|v| (0.1..=3600.0).contains(v))
+        .unwrap_or(10.0);
+    std::time::Duration::from_secs_f64(s)
+}
+
+/// Prints `manylight: progress: MESSAGE: P% (done/total), elapsed, eta` on standard error
+/// every `every` until `pb` is finished (a background thread; the first line after one
+/// interval, so short runs print none).
+pub fn log_progress(pb: &ProgressBar, every: std::time::Duration) {
+    let pb = pb.clone();
+    let spawned = std::thread::Builder::new()
+        .name("progress".into())
+        .spawn(move || {
+            let step = std::time::Duration::from_millis(100).min(every);
+            let mut next = std::time::Instant::now() + every;
+            while !pb.is_finished() {
+                std::thread::sleep(step);
+                if std::time::Instant::now() < next || pb.is_finished() {
+                    continue;
+                }
+                next += every;
+                let (pos, len) = (pb.position(), pb.length().unwrap_or(0).max(1));
+                let eta = if pos > 0 {
+                    format!("eta {:.0} s", pb.eta().as_secs_f64())
+                } else {
+                    "eta unknown".into()
+                };
+                eprintln!(
+                    "manylight: progress: {}: {:.1}% ({pos}/{len}), {:.0} s elapsed, {eta}",
+                    pb.message(),
+                    100.0 * pos as f64 / len as f64,
+                    pb.elapsed().as_secs_f64(),
+                );
+            }
+        });
+    if let Err(e) = spawned {
+        eprintln!("manylight: warning: no progress lines: {e}");
+    }
 }
 
 /// The `--stats` file, or `None` for none or `-` (standard output).
