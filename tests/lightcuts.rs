@@ -8,6 +8,8 @@ use manylight::light::tree::{LightNode, LightTree};
 use manylight::light::{self, LightSet};
 use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
+use manylight::solver::brute::BruteForce;
+use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::Method;
 use manylight::visibility;
 
@@ -214,4 +216,27 @@ fn lightcuts_converges_to_brute_force() {
         }
     }
     assert!(last < 0.005, "error 0.001: mean rel error {last}");
+}
+
+/// Small light sets are summed exactly: at most `exact_below` VPLs, Lightcuts' image is
+/// brute force's bit for bit (and its stats say so); with the fallback off it cuts.
+#[test]
+fn small_light_sets_are_summed_exactly() {
+    let (scene, set) = cornell_lights(200, 2, 16);
+    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
+    let g = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
+    let pb = ProgressBar::hidden();
+    let (exact, _, _) = solve(&scene, &g, &set, vis.as_ref(), &BruteForce::default(), &pb);
+    let lc = LightcutsSettings::default();
+    assert!(set.len() <= lc.exact_below as usize);
+    let (f, stats, _) = solve(&scene, &g, &set, vis.as_ref(), &lc, &pb);
+    assert_eq!(f.pixels, exact.pixels);
+    assert_eq!(stats.extra["exact_fallback"], true);
+    let cut = LightcutsSettings {
+        exact_below: 0,
+        ..Default::default()
+    };
+    let (f, stats, _) = solve(&scene, &g, &set, vis.as_ref(), &cut, &pb);
+    assert_ne!(f.pixels, exact.pixels);
+    assert!(stats.extra.get("exact_fallback").is_none());
 }

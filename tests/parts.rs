@@ -143,11 +143,21 @@ fn cli_tiles_prepare_merge_and_refusals() {
     let mut prep = vec!["prepare", scene, "--light-tree", "-o", "prep.bin"];
     prep.extend_from_slice(&base);
     ok(&prep);
-    ok(&with(&["--method", "lightcuts", "-o", "full.exr"]));
+    // Cuts, not the exact sum small light sets get by default.
+    ok(&with(&[
+        "--method",
+        "lightcuts",
+        "--exact-below",
+        "0",
+        "-o",
+        "full.exr",
+    ]));
     for (k, out) in [("0/3", "p0.exr"), ("1/3", "p1.exr"), ("2/3", "p2.exr")] {
         ok(&with(&[
             "--method",
             "lightcuts",
+            "--exact-below",
+            "0",
             "--load-prep",
             "prep.bin",
             "--part",

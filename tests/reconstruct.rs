@@ -184,6 +184,8 @@ fn reconstruct_flags_and_stats() {
         .args([
             "--method",
             "lightcuts",
+            "--exact-below",
+            "0",
             "--reconstruct",
             "--recon-spacing",
             "4",

@@ -16,6 +16,10 @@ pub struct LightcutsArgs {
     /// the image does not depend on it.
     #[arg(long, default_value_t = LightcutsSettings::default().block, value_name = "PIXELS", alias = "cut-tile")]
     pub cut_block: usize,
+    /// Light sets of at most this many VPLs are summed exactly (cuts would be a large
+    /// share of them, and slower than the exact sum); 0 = always cut.
+    #[arg(long, value_name = "N", default_value_t = LightcutsSettings::default().exact_below)]
+    pub exact_below: u32,
     /// Reconstruction cuts (Walter et al. 2005): full cuts only at sparse image samples
     /// (corners of blocks, subdivided at geometric discontinuities); every other gather
     /// point reuses their cuts and visibility, tracing shadow rays only where the samples
@@ -81,6 +85,7 @@ fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
         error,
         max_cut,
         block: lc.cut_block,
+        exact_below: lc.exact_below,
         reconstruct: lc.reconstruct.then_some(ReconstructSettings {
             spacing: lc.recon_spacing,
             min_block: lc.recon_min_block,
