@@ -158,6 +158,10 @@ pub struct RenderArgs {
     /// bounds, summed over the RGB channels) as an EXR (lightcuts and mdlc).
     #[arg(long, value_name = "FILE.exr")]
     pub bound_image: Option<PathBuf>,
+    /// With --part: render even when OUT already holds this part, made from the same
+    /// inputs (equal SHA-256 digests) with the same settings (by default it is skipped).
+    #[arg(long)]
+    pub force: bool,
     /// Print no progress or summary.
     #[arg(long, short)]
     pub quiet: bool,

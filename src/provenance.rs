@@ -98,17 +98,22 @@ pub fn host() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-impl Provenance {
-    /// The provenance of a run that started at `start` and read `inputs` (each hashed
-    /// now; a duplicate path once).
-    pub fn new(start: SystemTime, inputs: &[&Path]) -> Result<Provenance> {
-        let mut hashed: Vec<InputHash> = Vec::new();
-        for p in inputs {
-            if !hashed.iter().any(|h| h.path == *p) {
-                hashed.push(hash_file(p)?);
-            }
+/// The digests of `inputs` (a duplicate path once).
+pub fn hash_inputs(inputs: &[&Path]) -> Result<Vec<InputHash>> {
+    let mut hashed: Vec<InputHash> = Vec::new();
+    for p in inputs {
+        if !hashed.iter().any(|h| h.path == *p) {
+            hashed.push(hash_file(p)?);
         }
-        Ok(Provenance {
+    }
+    Ok(hashed)
+}
+
+impl Provenance {
+    /// The provenance of a run that started at `start` and read the files `hashed`
+    /// ([`hash_inputs`], taken when they were read).
+    pub fn new(start: SystemTime, hashed: Vec<InputHash>) -> Provenance {
+        Provenance {
             version: env!("CARGO_PKG_VERSION"),
             commit: env!("MANYLIGHT_COMMIT"),
             command_line: std::env::args().collect(),
@@ -118,7 +123,7 @@ impl Provenance {
             end: rfc3339(SystemTime::now()),
             peak_memory_bytes: crate::memory::peak_rss(),
             inputs: hashed,
-        })
+        }
     }
 
     /// The EXR attributes: `manylight.version`, `.commit`, `.host`, `.start`, `.end` and

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# One part of an image per array task: task K of an array 0..N-1 renders `--part K/N`.
+# One part of an image per array task: task K renders `--part K/N`, N from PARTS.
 #
-#   sbatch --array=0-3 render-array.sbatch SCENE OUT_DIR [manylight render options...]
+#   sbatch --export=ALL,PARTS=4 --array=0-3 render-array.sbatch SCENE OUT_DIR [render options...]
+#   sbatch --export=ALL,PARTS=4 --array=2,3 render-array.sbatch ...   (only parts 2 and 3)
 #
-# writes OUT_DIR/part_K.exr; merge them with merge.sbatch (see submit-parts.sh, which
-# also chains prepare → array → merge with --dependency=afterok). Environment:
+# writes OUT_DIR/part_K.exr; a part already there from the same inputs and settings is
+# skipped (render --part without --force). Merge with merge.sbatch (submit-parts.sh chains
+# prepare → array → merge). Environment:
+#   PARTS      the image's part count (default: the array's size, for an array 0..N-1)
 #   MANYLIGHT  the binary (default: manylight on PATH)
 #   PREP       a `manylight prepare` file to reuse (render --load-prep)
 #SBATCH --job-name=manylight-part
@@ -17,11 +20,14 @@ if [ $# -lt 2 ]; then
 fi
 scene=$1; out_dir=$2; shift 2
 : "${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=0-(N-1)}"
-if [ "${SLURM_ARRAY_TASK_MIN:-0}" != 0 ]; then
-  echo "array must start at 0 (got ${SLURM_ARRAY_TASK_MIN})" >&2
-  exit 2
+n=${PARTS:-}
+if [ -z "$n" ]; then
+  if [ "${SLURM_ARRAY_TASK_MIN:-0}" != 0 ]; then
+    echo "set PARTS=N (the image's part count): an array that does not start at 0 does not say it" >&2
+    exit 2
+  fi
+  n=${SLURM_ARRAY_TASK_COUNT:?}
 fi
-n=${SLURM_ARRAY_TASK_COUNT:?}
 k=$SLURM_ARRAY_TASK_ID
 prep=()
 if [ -n "${PREP:-}" ]; then prep=(--load-prep "$PREP"); fi

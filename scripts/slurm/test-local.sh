@@ -2,10 +2,12 @@
 # A real Slurm test on one machine: installs slurm-wlm and munge (Debian, as root),
 # starts munged, slurmctld and slurmd on localhost with a minimal slurm.conf of its own
 # (SLURM_CONF in a temporary directory, ports 16817/16818; /etc/slurm is not touched),
-# submits prepare → 4-task array render of the Cornell box → merge with
-# --dependency=afterok, waits (bounded), checks that the merged image is bit-identical to
-# a single-process render (`manylight diff --exact`), runs a 2-line sweep through
-# lines-array.sbatch, and stops the daemons it started.
+# submits prepare → 4-task array render of the Cornell box → merge, waits (bounded),
+# checks that the merged image is bit-identical to a single-process render (`manylight
+# diff --exact`); then makes one part fail and checks that the merge names it and prints
+# the command that resubmits it alone, that the resubmission completes the image bit for
+# bit, and that resubmitting the whole array skips every finished part; runs a 2-line
+# sweep through lines-array.sbatch, and stops the daemons it started.
 #
 #   scripts/slurm/test-local.sh            (builds target/release/manylight if needed)
 #   TIMEOUT=300 METHOD=mrcs scripts/slurm/test-local.sh
@@ -122,6 +124,44 @@ log "jobs done after $(($(date +%s) - start)) s"
 
 "$bin" render "$scene" "${opts[@]}" --quiet --out "$work/single.exr"
 "$bin" diff --exact "$work/out/merged.exr" "$work/single.exr"
+
+wait_job() {
+  while squeue -h -j "$1" 2>/dev/null | grep -q .; do
+    if [ "$(date +%s)" -ge "$deadline" ]; then
+      log "timed out waiting for job $1"; squeue >&2 || true; exit 1
+    fi
+    sleep 1
+  done
+}
+# A part that fails: part 2's output path is a directory, so its task exits 2. The merge
+# (afterany) runs anyway, names part 2 and prints the command that resubmits it alone.
+t_fail=$(date +%s)
+fail=$work/fail
+mkdir -p "$fail/part_2.exr"
+submit() {
+  MANYLIGHT=$bin SBATCH_ARGS="--export=ALL,MANYLIGHT=$bin" \
+    "$repo/scripts/slurm/submit-parts.sh" 4 "$scene" "$fail" "${opts[@]}" 2>"$fail/submit.txt"
+}
+merge_job=$(submit)
+wait_job "$merge_job"
+mlog=$fail/manylight-merge-$merge_job.out
+grep -q "missing parts: 2 of 0..3" "$mlog" || { log "the merge did not name part 2:"; cat "$mlog" >&2; exit 1; }
+[ ! -e "$fail/merged.exr" ] || { log "merged despite a missing part"; exit 1; }
+cmd=$(sed -n 's/.*resubmit them (and this merge) with: //p' "$mlog")
+[ -n "$cmd" ] || { log "no resubmit command:"; cat "$mlog" >&2; exit 1; }
+rmdir "$fail/part_2.exr"
+merge_job=$(cd "$fail" && eval "$cmd" 2>"$fail/resubmit.txt")
+grep -q "(2)" "$fail/resubmit.txt" || { log "the resubmission was not part 2 alone:"; cat "$fail/resubmit.txt" >&2; exit 1; }
+wait_job "$merge_job"
+"$bin" diff --exact "$fail/merged.exr" "$work/single.exr"
+# The whole array again: every part is already there, so every task skips it.
+merge_job=$(submit)
+array_job=$(sed -n 's/.*array \([0-9]*\) .*/\1/p' "$fail/submit.txt")
+wait_job "$merge_job"
+skipped=$(grep -l "up to date" "$fail"/manylight-part-"$array_job"_*.out 2>/dev/null | wc -l)
+[ "$skipped" = 4 ] || { log "$skipped of 4 parts skipped on resubmission"; tail -n 3 "$fail"/manylight-part-"$array_job"_*.out >&2 || true; exit 1; }
+"$bin" diff --exact "$fail/merged.exr" "$work/single.exr"
+log "failed part named, resubmitted alone and merged bit-identically; a full resubmission skipped all 4 parts ($(($(date +%s) - t_fail)) s)"
 
 # The sweep pattern: a 2-line list through lines-array.sbatch.
 printf '%s\n' \

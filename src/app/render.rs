@@ -75,6 +75,8 @@ pub struct RenderJob<'a> {
     part: Option<(usize, usize)>,
     png: Option<PathBuf>,
     files: Outputs,
+    /// The digests of every input, taken before the render.
+    inputs: Vec<crate::provenance::InputHash>,
 }
 
 impl<'a> RenderJob<'a> {
@@ -143,7 +145,16 @@ impl<'a> RenderJob<'a> {
                 files.declare(p, kind)?;
             }
         }
+        let paths: Vec<&std::path::Path> = scene
+            .inputs
+            .iter()
+            .chain(&a.load_vpls)
+            .chain(&a.load_prep)
+            .map(PathBuf::as_path)
+            .collect();
+        let inputs = crate::provenance::hash_inputs(&paths)?;
         Ok(RenderJob {
+            inputs,
             args: a,
             start,
             scene,
@@ -158,6 +169,17 @@ impl<'a> RenderJob<'a> {
     /// for `--stats -` and the summary line unless quiet.
     pub fn run(mut self) -> Result<()> {
         let (a, scene) = (self.args, &self.scene);
+        if let (Some((k, n)), false) = (self.part, a.force) {
+            if self.up_to_date() {
+                if !a.quiet || std::env::var_os("SLURM_JOB_ID").is_some() {
+                    eprintln!(
+                        "manylight: part {k}/{n} is up to date in {} (same inputs and settings); skipped (--force renders it again)",
+                        a.out.display()
+                    );
+                }
+                return Ok(());
+            }
+        }
         let pb = progress_bar((scene.camera.width * scene.camera.height) as u64, a.quiet);
         pb.set_message(format!(
             "{} on {}",
@@ -166,14 +188,7 @@ impl<'a> RenderJob<'a> {
         ));
         let out = render::render(scene, &self.cfg, &pb)?;
         pb.finish_and_clear();
-        let inputs: Vec<&std::path::Path> = scene
-            .inputs
-            .iter()
-            .chain(&a.load_vpls)
-            .chain(&a.load_prep)
-            .map(PathBuf::as_path)
-            .collect();
-        let provenance = crate::provenance::Provenance::new(self.start, &inputs)?;
+        let provenance = crate::provenance::Provenance::new(self.start, self.inputs.clone());
         let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone(), provenance);
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
@@ -241,11 +256,49 @@ impl<'a> RenderJob<'a> {
             format!("{:016x}", crate::prep::vpl_hash(&out.lights)),
         ));
         meta.push((keys::CONFIG.into(), config));
+        meta.push((REQUEST.into(), self.request_hash()));
         if let (Some((k, n)), Some(r)) = (self.part, cfg.region) {
             let size = (scene.camera.width, scene.camera.height);
             meta.extend(crate::part::part_metadata(r, k, n, size));
         }
         meta
+    }
+}
+
+/// EXR attribute: the hash of what was asked for (method settings, spot stage, spp,
+/// backend, scene, part, target error) and the inputs' digests, known before rendering.
+const REQUEST: &str = "manylight.request_hash";
+
+impl RenderJob<'_> {
+    fn request_hash(&self) -> String {
+        let cfg = &self.cfg;
+        let mut h = crate::part::Fnv::default()
+            .str(cfg.settings.method().name)
+            .str(&cfg.settings.to_json().to_string())
+            .str(&format!("{:?}", cfg.spot_mode()))
+            .str(&cfg.spp.to_string())
+            .str(&cfg.backend.to_string())
+            .str(&format!("{:016x}", crate::prep::scene_hash(&self.scene)))
+            .str(&format!("{:?} {:?}", self.part, cfg.target_error));
+        for i in &self.inputs {
+            h = h.str(&i.sha256);
+        }
+        h.hex()
+    }
+
+    /// Whether OUT is a part made by a render asking for the same as this one from the
+    /// same inputs (its request hash and its part number match).
+    fn up_to_date(&self) -> bool {
+        let Ok(meta) = film::read_exr_metadata(&self.args.out) else {
+            return false;
+        };
+        let get = |k: &str| meta.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str());
+        let part = self.part.map(|(k, n)| (k.to_string(), n.to_string()));
+        get(REQUEST) == Some(self.request_hash().as_str())
+            && part.is_some_and(|(k, n)| {
+                get(crate::part::keys::K) == Some(k.as_str())
+                    && get(crate::part::keys::N) == Some(n.as_str())
+            })
     }
 }
 
