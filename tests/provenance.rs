@@ -125,3 +125,53 @@ fn logs_show_progress_lines() {
     );
     assert!(!run(true).contains("progress"));
 }
+
+/// A part already rendered from the same inputs and request is skipped; a changed input
+/// or `--force` renders it again.
+#[test]
+fn finished_parts_are_skipped() {
+    let dir = scratch("resume_parts");
+    let src = repo().join("scenes/cornell_mcguire");
+    for f in [
+        "scene.toml",
+        "CornellBox-Original.obj",
+        "CornellBox-Original.mtl",
+    ] {
+        std::fs::copy(src.join(f), dir.join(f)).expect("copy");
+    }
+    let run = |extra: &[&str]| {
+        let res = manylight()
+            .args(["render", "scene.toml", "--width", "16", "--height", "16"])
+            .args(["--vpls", "300", "--part", "1/2", "-o", "p.exr"])
+            .args(extra)
+            .current_dir(&dir)
+            .run_ok();
+        String::from_utf8_lossy(&res.stderr).into_owned()
+    };
+    assert!(!run(&[]).contains("up to date"));
+    let before = std::fs::metadata(dir.join("p.exr"))
+        .expect("part")
+        .modified()
+        .ok();
+    assert!(run(&[]).contains("part 1/2 is up to date"));
+    assert_eq!(
+        std::fs::metadata(dir.join("p.exr"))
+            .expect("part")
+            .modified()
+            .ok(),
+        before
+    );
+    assert!(!run(&["--force"]).contains("up to date"));
+    assert!(
+        !run(&["--seed", "5"]).contains("up to date"),
+        "another request"
+    );
+    let mut text = std::fs::read_to_string(dir.join("scene.toml")).expect("scene");
+    text.push_str("\n# an edit\n");
+    std::fs::write(dir.join("scene.toml"), text).expect("edit");
+    assert!(
+        !run(&["--seed", "5"]).contains("up to date"),
+        "an input changed"
+    );
+    assert!(run(&["--seed", "5"]).contains("up to date"));
+}
