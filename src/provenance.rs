@@ -38,13 +38,16 @@ pub struct Provenance {
     pub inputs: Vec<InputHash>,
 }
 
-/// The SHA-256 of the file at `path` and its length, read in 1 MiB pieces.
+/// The SHA-256 of the file at `path` and its length, read in 1 MiB pieces; a missing or
+/// non-regular file (a FIFO would block) is refused as every input is
+/// ([`crate::input::open`]).
 pub fn hash_file(path: &Path) -> Result<InputHash> {
     let io = |e: std::io::Error| Error::Io {
         path: path.to_path_buf(),
         source: e,
     };
-    let mut f = std::fs::File::open(path).map_err(io)?;
+    let (f, len) = crate::input::open(path)?;
+    let mut f = f.take(len);
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     let mut bytes = 0u64;
