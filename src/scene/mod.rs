@@ -11,6 +11,7 @@ pub mod material;
 pub mod medium;
 pub mod motion;
 pub mod obj;
+pub mod mitsuba;
 pub mod pbrt;
 pub mod ply;
 pub mod sky;
@@ -240,6 +241,12 @@ pub struct SurfacePoint {
 /// Directional VPLs an environment light becomes when `[vpl] env_count` is not given.
 pub const DEFAULT_ENV_VPLS: usize = 1024;
 
+/// Whether `path` names a Mitsuba scene (by its extension).
+fn is_xml(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+}
+
 /// Whether `path` names a pbrt-v4 scene (by its extension).
 fn is_pbrt(path: &Path) -> bool {
     path.extension()
@@ -452,11 +459,14 @@ pub(crate) fn clamp_flag(c: f32) -> Result<f32> {
 impl Scene {
     /// Loads `path` and applies command-line overrides; every problem is an
     /// [`Error::Input`] naming the file and, where known, the line.
-    /// A `.pbrt` file is a pbrt-v4 scene ([`pbrt`]), anything else a TOML scene file.
+    /// A `.pbrt` file is a pbrt-v4 scene ([`pbrt`]), a `.xml` file a Mitsuba 3 or 0.6 scene
+    /// ([`mitsuba`]), anything else a TOML scene file.
     /// The scene's [`Scene::warnings`] are printed to stderr.
     pub fn load(path: &Path, ov: &Overrides) -> Result<Scene> {
         let scene = if is_pbrt(path) {
             pbrt::load(path, &crate::input::read_to_string(path)?, ov)?
+        } else if is_xml(path) {
+            mitsuba::load(path, &crate::input::read_to_string(path)?, ov)?
         } else {
             let (desc, text) = file::parse(path)?;
             Self::from_parsed(path, desc, &text, ov)?
@@ -472,6 +482,9 @@ impl Scene {
     pub fn load_str(path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
         if is_pbrt(path) {
             return pbrt::load(path, &text, ov);
+        }
+        if is_xml(path) {
+            return mitsuba::load(path, &text, ov);
         }
         let (desc, text) = file::parse_str(path, text)?;
         Self::from_parsed(path, desc, &text, ov)

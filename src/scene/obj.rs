@@ -42,15 +42,72 @@ pub struct Placement {
     pub translate: Vec3,
 }
 
+/// How OBJ files are read (one index per vertex, polygons fanned into triangles).
+const OBJ_OPTIONS: tobj::LoadOptions = tobj::LoadOptions {
+    single_index: true,
+    triangulate: true,
+    ignore_points: true,
+    ignore_lines: true,
+};
+
+/// The geometry of the OBJ at `path` as one vertex-indexed mesh, its MTL libraries not
+/// read (importers that give shapes their own materials: Mitsuba's `obj` shape). Vertex
+/// normals and texture coordinates are kept when every vertex has them.
+pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
+    let (file, _) = crate::input::open(path)?;
+    let no_mtl = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
+    let (models, _) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &OBJ_OPTIONS, no_mtl)
+        .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
+    let mut m = super::ply::PlyMesh::default();
+    let (mut normals, mut uvs) = (Vec::new(), Vec::new());
+    let (mut all_n, mut all_uv) = (true, true);
+    for model in &models {
+        let mesh = &model.mesh;
+        let first = m.positions.len();
+        let n = mesh.positions.len() / 3;
+        if first + n > u32::MAX as usize / 2 {
+            return Err(Error::input(path, None, "too many vertices"));
+        }
+        for p in mesh.positions.chunks_exact(3) {
+            let v = Vec3::new(p[0], p[1], p[2]);
+            if !crate::limits::position_ok(v) {
+                return Err(Error::input(
+                    path,
+                    None,
+                    format!("vertex {:?} {}", v.to_array(), crate::limits::position_rule()),
+                ));
+            }
+            m.positions.push(v);
+        }
+        all_n &= mesh.normals.len() == 3 * n;
+        all_uv &= mesh.texcoords.len() == 2 * n;
+        normals.extend(mesh.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+        uvs.extend(mesh.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
+        for t in mesh.indices.chunks_exact(3) {
+            if t.iter().any(|&i| i as usize >= n) {
+                return Err(Error::input(
+                    path,
+                    None,
+                    "face refers to a vertex that does not exist",
+                ));
+            }
+            m.triangles.push([t[0], t[1], t[2]].map(|i| first as u32 + i));
+        }
+    }
+    let finite = |v: &Vec3| v.is_finite() && v.length_squared() > 0.0;
+    if all_n && normals.iter().all(finite) {
+        m.normals = Some(normals);
+    }
+    if all_uv && uvs.iter().all(|t| t.is_finite()) {
+        m.uvs = Some(uvs);
+    }
+    Ok(m)
+}
+
 impl MeshData {
     /// Appends the triangles and materials of the OBJ at `path`.
     pub fn load_obj(&mut self, path: &Path, place: Placement) -> Result<()> {
-        let opts = tobj::LoadOptions {
-            single_index: true,
-            triangulate: true,
-            ignore_points: true,
-            ignore_lines: true,
-        };
+        let opts = OBJ_OPTIONS;
         let dir = path.parent().unwrap_or(Path::new("."));
         // Load the MTL libraries ourselves so that errors name the MTL file, and remember
         // which file each material came from.

@@ -40,11 +40,40 @@ use std::sync::Arc;
 /// The camera as declared: world-from-camera (mirrored if needed) and lens.
 #[derive(Clone, Debug)]
 pub struct CameraDesc {
-    world_from_camera: DMat4,
-    fov: f64,
-    lens_radius: f64,
-    focal_distance: f64,
-    at: At,
+    pub(crate) world_from_camera: DMat4,
+    /// Degrees, spanning the image along `fov_axis`.
+    pub(crate) fov: f64,
+    pub(crate) fov_axis: FovAxis,
+    pub(crate) lens_radius: f64,
+    pub(crate) focal_distance: f64,
+    pub(crate) at: At,
+}
+
+/// The image extent a camera's field of view spans (pbrt: the shorter axis; Mitsuba:
+/// `fov_axis`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Smaller,
+    Larger,
+    Diagonal,
+}
+
+impl FovAxis {
+    /// The vertical field of view (degrees) of `fov` along this axis on a `w × h` image.
+    pub fn vertical(self, fov: f64, w: usize, h: usize) -> f64 {
+        let (w, h) = (w as f64, h as f64);
+        let extent = match self {
+            FovAxis::X => w,
+            FovAxis::Y => h,
+            FovAxis::Smaller => w.min(h),
+            FovAxis::Larger => w.max(h),
+            FovAxis::Diagonal => w.hypot(h),
+        };
+        let half = (0.5 * fov.to_radians()).tan();
+        (2.0 * (half * h / extent).atan()).to_degrees()
+    }
 }
 
 /// What the statements before `WorldBegin` set.
@@ -55,9 +84,10 @@ pub struct Options {
     pub camera: Option<CameraDesc>,
     /// The medium the camera is in (the outside medium when `Camera` was read).
     pub camera_medium: Option<(String, At)>,
-    size: (f64, f64, Option<At>),
-    spp: (f64, Option<At>),
-    maxdepth: (f64, Option<At>),
+    pub(crate) size: (f64, f64, Option<At>),
+    pub(crate) spp: (f64, Option<At>),
+    /// pbrt's `maxdepth`: path vertices from the camera (light-path bounces + 1).
+    pub(crate) maxdepth: (f64, Option<At>),
 }
 
 impl Default for Options {
@@ -75,10 +105,10 @@ impl Default for Options {
 
 #[derive(Default)]
 pub struct Lights {
-    point: Vec<PointLight>,
-    spot: Vec<SpotLight>,
-    directional: Vec<DirectionalSource>,
-    environment: Option<Environment>,
+    pub(crate) point: Vec<PointLight>,
+    pub(crate) spot: Vec<SpotLight>,
+    pub(crate) directional: Vec<DirectionalSource>,
+    pub(crate) environment: Option<Environment>,
 }
 
 /// The final value of an integer setting: the flag's if given, else the file's, both held
@@ -163,42 +193,56 @@ fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
 }
 
 impl Importer {
-    /// `Camera`, `Film`, `Sampler`, `Integrator`.
-    pub(super) fn option(&mut self, name: &str, ty: &str, ps: &Params, at: &At) -> Result<()> {
+    /// Sets the camera from a right-handed view of `c.world_from_camera` (camera `+z`
+    /// forward, `+y` up, `+x` along raster `x`): when that frame is left-handed the world
+    /// is reflected about the camera's vertical plane ([`Options::mirror`]) so that the
+    /// image is not flipped. `what` names the statement in errors.
+    pub(crate) fn set_camera(&mut self, mut c: CameraDesc, what: &str) -> Result<()> {
+        let wfc = c.world_from_camera;
+        if !wfc.is_finite() || wfc.determinant() == 0.0 {
+            return Err(Error::input(
+                &c.at.0,
+                Some(c.at.1),
+                format!("{what}: the transform is not invertible"),
+            ));
+        }
+        let eye = wfc.transform_point3(DVec3::ZERO);
+        let fwd = wfc.transform_vector3(DVec3::Z);
+        let up = wfc.transform_vector3(DVec3::Y);
+        let right = wfc.transform_vector3(DVec3::X);
+        let n = fwd.cross(up).normalize_or_zero();
         let o = &mut self.options;
+        o.mirror = if right.dot(n) < 0.0 {
+            let reflect = DMat4::from_mat3(
+                glam::DMat3::IDENTITY - 2.0 * glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z),
+            );
+            DMat4::from_translation(eye) * reflect * DMat4::from_translation(-eye)
+        } else {
+            DMat4::IDENTITY
+        };
+        c.world_from_camera = o.mirror * wfc;
+        o.camera = Some(c);
+        Ok(())
+    }
+
+    /// `Camera`, `Film`, `Sampler`, `Integrator`.
+    pub(crate) fn option(&mut self, name: &str, ty: &str, ps: &Params, at: &At) -> Result<()> {
         match name {
             "Camera" => {
-                let camera_from_world = self.state.ctm;
-                let wfc = camera_from_world.inverse();
-                if !wfc.is_finite() {
-                    return Err(Error::input(
-                        &at.0,
-                        Some(at.1),
-                        "Camera: the transform is not invertible",
-                    ));
-                }
-                let eye = wfc.transform_point3(DVec3::ZERO);
-                let fwd = wfc.transform_vector3(DVec3::Z);
-                let up = wfc.transform_vector3(DVec3::Y);
-                let right = wfc.transform_vector3(DVec3::X);
-                let n = fwd.cross(up).normalize_or_zero();
-                o.mirror = if right.dot(n) < 0.0 {
-                    let reflect = DMat4::from_mat3(
-                        glam::DMat3::IDENTITY
-                            - 2.0 * glam::DMat3::from_cols(n * n.x, n * n.y, n * n.z),
-                    );
-                    DMat4::from_translation(eye) * reflect * DMat4::from_translation(-eye)
-                } else {
-                    DMat4::IDENTITY
-                };
-                let world_from_camera = o.mirror * wfc;
-                o.camera = Some(CameraDesc {
-                    world_from_camera,
-                    fov: ps.float_or("fov", 90.0),
-                    lens_radius: ps.float_or("lensradius", 0.0),
-                    focal_distance: ps.float_or("focaldistance", 1e6),
-                    at: at.clone(),
-                });
+                let wfc = self.state.ctm.inverse();
+                self.set_camera(
+                    CameraDesc {
+                        world_from_camera: wfc,
+                        fov: ps.float_or("fov", 90.0),
+                        fov_axis: FovAxis::Smaller,
+                        lens_radius: ps.float_or("lensradius", 0.0),
+                        focal_distance: ps.float_or("focaldistance", 1e6),
+                        at: at.clone(),
+                    },
+                    "Camera",
+                )?;
+                let o = &mut self.options;
+                let world_from_camera = o.camera.as_ref().map_or(wfc, |c| c.world_from_camera);
                 o.camera_medium = self.state.outside.clone().map(|n| (n, at.clone()));
                 self.coordinate_systems
                     .insert("camera".into(), world_from_camera);
@@ -217,6 +261,7 @@ impl Importer {
                 ps.ignore("shutterclose");
             }
             "Film" => {
+                let o = &mut self.options;
                 o.size = (
                     ps.int("xresolution").unwrap_or(1280.0),
                     ps.int("yresolution").unwrap_or(720.0),
@@ -241,11 +286,13 @@ impl Importer {
                 }
             }
             "Sampler" => {
+                let o = &mut self.options;
                 o.spp = (ps.int("pixelsamples").unwrap_or(16.0), Some(at.clone()));
                 ps.ignore("seed");
                 ps.ignore("randomization");
             }
             "Integrator" => {
+                let o = &mut self.options;
                 o.maxdepth = (ps.int("maxdepth").unwrap_or(5.0), Some(at.clone()));
                 for k in ["regularize", "lightsampler"] {
                     ps.ignore(k);
@@ -257,7 +304,7 @@ impl Importer {
     }
 
     /// `LightSource`.
-    pub(super) fn light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+    pub(crate) fn light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
         let ctm = self.state.ctm;
         let scale = ps.float_or("scale", 1.0) as f32;
         let power = ps.float("power").filter(|&p| p > 0.0);
@@ -373,7 +420,7 @@ impl Importer {
     }
 
     /// Loads the PLY files (in parallel), places every shape and builds the scene.
-    pub(super) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
+    pub(crate) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
         let mut files: Vec<PathBuf> = Vec::new();
         let mut seen = std::collections::HashSet::new();
         for s in &self.shapes {
@@ -574,13 +621,8 @@ impl Importer {
         if !(c.fov > 0.0 && c.fov < 180.0) {
             return Err(err("Camera: fov must be in (0, 180) degrees"));
         }
-        // `fov` spans the shorter axis; the renderer's camera takes the vertical one.
-        let half = (0.5 * c.fov.to_radians()).tan();
-        let fov_y = if w < h {
-            2.0 * (half * h as f64 / w as f64).atan()
-        } else {
-            2.0 * half.atan()
-        };
+        // The renderer's camera takes the vertical field of view.
+        let fov_y = c.fov_axis.vertical(c.fov, w, h).to_radians();
         let m = c.world_from_camera;
         let eye = m.transform_point3(DVec3::ZERO);
         let fwd = m.transform_vector3(DVec3::Z).normalize_or_zero();

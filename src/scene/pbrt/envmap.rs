@@ -36,6 +36,18 @@ pub fn sphere_to_square(d: DVec3) -> (f64, f64) {
 /// The lat-long texels (`2n × n`, row 0 at the zenith `+y`) of the equal-area square map
 /// `image` seen through `world_from_light`, times `scale`.
 pub fn resample(image: &Texture, world_from_light: DMat4, scale: Rgb) -> (usize, usize, Vec<Rgb>) {
+    resample_with(image, world_from_light, scale, sphere_to_square)
+}
+
+/// The lat-long texels (`2n × n`, row 0 at the zenith `+y`) of `image`, whose texel
+/// coordinates in `[0, 1]²` of a unit direction in light space are `map`'s, seen through
+/// `world_from_light`, times `scale` (nearest texel).
+pub fn resample_with(
+    image: &Texture,
+    world_from_light: DMat4,
+    scale: Rgb,
+    map: impl Fn(DVec3) -> (f64, f64),
+) -> (usize, usize, Vec<Rgb>) {
     let light_from_world = world_from_light.inverse();
     let h = image.height.clamp(1, MAX_ROWS);
     let w = 2 * h;
@@ -52,7 +64,7 @@ pub fn resample(image: &Texture, world_from_light: DMat4, scale: Rgb) -> (usize,
             let d = light_from_world
                 .transform_vector3(world)
                 .normalize_or_zero();
-            let (u, v) = sphere_to_square(d);
+            let (u, v) = map(d);
             let x = ((u * image.width as f64) as usize).min(image.width - 1);
             let y = ((v * image.height as f64) as usize).min(image.height - 1);
             let t = image.texels[y * image.width + x] * scale;

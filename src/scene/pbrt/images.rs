@@ -12,7 +12,7 @@ use std::path::Path;
 
 impl Importer {
     /// The image at `path` as a texture index.
-    pub(super) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
+    pub(crate) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());

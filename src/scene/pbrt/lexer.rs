@@ -108,6 +108,20 @@ pub struct Params {
     pub list: Vec<Param>,
 }
 
+impl Param {
+    /// A parameter built by another importer (the Mitsuba one hands its properties to the
+    /// pbrt material and light mapping this way).
+    pub fn new(ty: &str, name: &str, value: Value, line: usize) -> Param {
+        Param {
+            ty: ty.into(),
+            name: name.into(),
+            value,
+            line,
+            used: Cell::new(false),
+        }
+    }
+}
+
 impl Params {
     /// The parameter `name` if its type is one of `types` (marked used either way).
     pub fn get(&self, name: &str, types: &[&str]) -> Option<&Param> {

@@ -50,7 +50,7 @@ pub fn phong_exponent(roughness: f64, remap: bool) -> f32 {
 
 impl Importer {
     /// RGB of a spectrum-valued parameter (`rgb`, `blackbody`, `spectrum`, `float`).
-    pub(super) fn spectrum(&mut self, p: &Param, at: &At) -> Result<Rgb> {
+    pub(crate) fn spectrum(&mut self, p: &Param, at: &At) -> Result<Rgb> {
         let bad = |msg: String| Error::input(&at.0, Some(p.line), msg);
         let name = &p.name;
         let rgb = match (&p.value, p.ty.as_str()) {
@@ -94,7 +94,7 @@ impl Importer {
     }
 
     /// A spectrum parameter or `default` when absent.
-    pub(super) fn spectrum_or(
+    pub(crate) fn spectrum_or(
         &mut self,
         ps: &Params,
         name: &str,
@@ -163,7 +163,7 @@ impl Importer {
     }
 
     /// Converts a material; `None` for `interface` (the shape is invisible).
-    pub(super) fn material(
+    pub(crate) fn material(
         &mut self,
         ty: &str,
         name: &str,
@@ -292,7 +292,7 @@ impl Importer {
     }
 
     /// `Texture "name" "spectrum"|"float" "class" params`.
-    pub(super) fn texture(&mut self, name: &str, class: &str, ps: &Params, at: &At) -> Result<()> {
+    pub(crate) fn texture(&mut self, name: &str, class: &str, ps: &Params, at: &At) -> Result<()> {
         let tex = match class {
             "imagemap" => {
                 let file = ps.string("filename").unwrap_or("");
@@ -375,7 +375,7 @@ impl Importer {
         Ok(())
     }
 
-    pub(super) fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {
+    pub(crate) fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {
         let t = &self.data.textures[id as usize];
         let mapped = Texture {
             width: t.width,

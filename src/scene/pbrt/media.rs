@@ -15,7 +15,7 @@ pub type MediumDef = Option<(f32, f32)>;
 
 impl Importer {
     /// `MakeNamedMedium "name" "string type" "homogeneous" …`.
-    pub(super) fn make_medium(&mut self, name: &str, ps: &Params, at: &At) -> Result<()> {
+    pub(crate) fn make_medium(&mut self, name: &str, ps: &Params, at: &At) -> Result<()> {
         let ty = ps.string("type").unwrap_or("").to_string();
         let def = if ty == "homogeneous" {
             let scale = ps.float_or("scale", 1.0) as f32;
@@ -61,7 +61,7 @@ impl Importer {
     }
 
     /// The medium the camera is in, if it maps.
-    pub(super) fn camera_medium(&mut self) -> Option<Medium> {
+    pub(crate) fn camera_medium(&mut self) -> Option<Medium> {
         let (name, at) = self.options.camera_medium.clone()?;
         match self.media.get(&name) {
             Some(Some((sa, ss))) => Some(Medium::new(*sa, *ss, None, 4)),

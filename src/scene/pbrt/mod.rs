@@ -8,13 +8,13 @@
 //! ([`crate::scene::Scene::warnings`]), and the approximations are summed up in one line;
 //! whatever would make the scene wrong if skipped is an error.
 
-mod build;
-mod envmap;
+pub(crate) mod build;
+pub(crate) mod envmap;
 mod images;
 pub mod lexer;
-mod materials;
+pub(crate) mod materials;
 mod media;
-mod shapes;
+pub(crate) mod shapes;
 pub mod spectrum;
 
 use crate::error::{Error, Result};
@@ -44,26 +44,26 @@ const MAX_SHAPES: usize = 10_000_000;
 
 /// The graphics state that `AttributeBegin`/`AttributeEnd` save and restore.
 #[derive(Clone)]
-struct State {
-    ctm: DMat4,
-    reverse: bool,
+pub(crate) struct State {
+    pub(crate) ctm: DMat4,
+    pub(crate) reverse: bool,
     /// Index into the scene's materials; `None` for `interface` (the shape is invisible).
-    material: Option<u32>,
-    area: Option<AreaLight>,
+    pub(crate) material: Option<u32>,
+    pub(crate) area: Option<AreaLight>,
     /// The current outside medium (`MediumInterface`), by name.
     outside: Option<String>,
 }
 
 /// `AreaLightSource "diffuse"`: radiance (already times `scale`), and `power` if given.
 #[derive(Clone, Copy, Debug)]
-struct AreaLight {
-    radiance: Rgb,
-    power: Option<f64>,
+pub(crate) struct AreaLight {
+    pub(crate) radiance: Rgb,
+    pub(crate) power: Option<f64>,
 }
 
 /// Where a shape's triangles come from.
 #[derive(Clone)]
-enum Geometry {
+pub(crate) enum Geometry {
     Mesh(Arc<PlyMesh>),
     /// A PLY file, loaded after parsing (in parallel with the others).
     Ply(PathBuf),
@@ -71,49 +71,49 @@ enum Geometry {
 
 /// One shape with the state it was declared in.
 #[derive(Clone)]
-struct Shape {
-    geometry: Geometry,
-    ctm: DMat4,
-    reverse: bool,
-    by_normals: bool,
-    material: u32,
-    area: Option<AreaLight>,
-    at: At,
+pub(crate) struct Shape {
+    pub(crate) geometry: Geometry,
+    pub(crate) ctm: DMat4,
+    pub(crate) reverse: bool,
+    pub(crate) by_normals: bool,
+    pub(crate) material: u32,
+    pub(crate) area: Option<AreaLight>,
+    pub(crate) at: At,
 }
 
 /// Everything gathered while reading the files.
 pub(crate) struct Importer {
-    data: MeshData,
-    warnings: Vec<String>,
-    approximations: BTreeSet<String>,
-    textures: HashMap<String, Tex>,
+    pub(crate) data: MeshData,
+    pub(crate) warnings: Vec<String>,
+    pub(crate) approximations: BTreeSet<String>,
+    pub(crate) textures: HashMap<String, Tex>,
     named_materials: HashMap<String, Option<u32>>,
     coordinate_systems: HashMap<String, DMat4>,
     objects: HashMap<String, Vec<Shape>>,
     object: Option<(String, Vec<Shape>)>,
-    shapes: Vec<Shape>,
+    pub(crate) shapes: Vec<Shape>,
     stack: Vec<State>,
-    state: State,
+    pub(crate) state: State,
     in_world: bool,
-    options: build::Options,
-    lights: build::Lights,
+    pub(crate) options: build::Options,
+    pub(crate) lights: build::Lights,
     media: HashMap<String, media::MediumDef>,
 }
 
 impl Importer {
-    pub(super) fn warn(&mut self, at: &At, line: usize, msg: impl Into<String>) {
+    pub(crate) fn warn(&mut self, at: &At, line: usize, msg: impl Into<String>) {
         self.warnings
             .push(format!("{}:{line}: {}", at.0.display(), msg.into()));
     }
 
     /// A warning that also enters the one-line summary of approximations.
-    pub(super) fn approx(&mut self, at: &At, what: impl Into<String>) {
+    pub(crate) fn approx(&mut self, at: &At, what: impl Into<String>) {
         let what = what.into();
         self.warn(at, at.1, format!("approximated: {what}"));
         self.approximations.insert(what);
     }
 
-    pub(super) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) {
+    pub(crate) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) {
         for (line, p) in ps.unused().collect::<Vec<_>>() {
             self.warn(
                 at,
@@ -123,7 +123,7 @@ impl Importer {
         }
     }
 
-    fn new() -> Importer {
+    pub(crate) fn new() -> Importer {
         let mut data = MeshData::default();
         // pbrt-v4's default material: diffuse, reflectance 0.5.
         data.materials

@@ -188,7 +188,7 @@ pub struct Placed<'a> {
 
 impl Importer {
     /// Appends a placed shape's triangles to the scene's mesh data.
-    pub(super) fn place(&mut self, s: &Placed<'_>) -> Result<()> {
+    pub(crate) fn place(&mut self, s: &Placed<'_>) -> Result<()> {
         let data = &mut self.data;
         let first = data.positions.len();
         if first + s.mesh.positions.len() > u32::MAX as usize / 2 {
