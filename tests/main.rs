@@ -15,6 +15,7 @@ mod matrix;
 mod mdlc;
 mod media;
 mod methods;
+mod mitsuba;
 mod motion;
 mod mutation;
 mod outputs;

@@ -579,7 +579,7 @@ newmtl light\nKd 0 0 0\nKe 17 12 4\n\
 newmtl red\nKd 0.6 0.1 0.1\nmap_Kd tex.png\n";
 
 /// A 2×2 PNG texture.
-fn png_bytes() -> Vec<u8> {
+pub(crate) fn png_bytes() -> Vec<u8> {
     let img = image::RgbImage::from_fn(2, 2, |x, y| image::Rgb([x as u8 * 200, y as u8 * 200, 50]));
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageFormat::Png)
@@ -1421,6 +1421,116 @@ fn pbrt_mutations() {
     // The mutants are read from a copy, so that `Include "scene.pbrt"` reads the original.
     let mutant = dir.join("mutant.pbrt");
     fuzz("pbrt", 21, seeds, PBRT_KEYS, false, move |input| {
+        judge_scene_text(&mutant, input, &dir)
+    });
+}
+
+const MITSUBA_KEYS: &[&str] = &[
+    "<default name=\"n\" value=\"1\"/>",
+    "$n",
+    "$missing",
+    "<include filename=\"scene.xml\"/>",
+    "<include filename=\"missing.xml\"/>",
+    "<ref id=\"white\"/>",
+    "<ref id=\"none\"/>",
+    "<alias id=\"white\" as=\"w\"/>",
+    "<translate x=\"1e38\" y=\"1e38\"/>",
+    "<scale value=\"0\"/>",
+    "<scale x=\"-1\"/>",
+    "<rotate x=\"0\" angle=\"90\"/>",
+    "<matrix value=\"0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\"/>",
+    "<lookat origin=\"0 0 0\" target=\"0 0 0\"/>",
+    "<float name=\"fov\" value=\"179.9\"/>",
+    "<string name=\"fov_axis\" value=\"diagonal\"/>",
+    "<integer name=\"width\" value=\"0\"/>",
+    "<integer name=\"sample_count\" value=\"-1\"/>",
+    "<integer name=\"max_depth\" value=\"0\"/>",
+    "<shape type=\"sphere\"><float name=\"radius\" value=\"1e30\"/></shape>",
+    "<shape type=\"ply\"><string name=\"filename\" value=\"../cornell_pbrt/tall_box.ply\"/></shape>",
+    "<shape type=\"obj\"><string name=\"filename\" value=\"missing.obj\"/></shape>",
+    "<boolean name=\"flip_normals\" value=\"true\"/>",
+    "<emitter type=\"area\"><rgb name=\"radiance\" value=\"1e39 1 1\"/></emitter>",
+    "<emitter type=\"spot\"><float name=\"cutoff_angle\" value=\"0\"/></emitter>",
+    "<emitter type=\"directional\"><vector name=\"direction\" x=\"0\"/></emitter>",
+    "<emitter type=\"envmap\"><string name=\"filename\" value=\"tex.png\"/></emitter>",
+    "<emitter type=\"constant\"/>",
+    "<bsdf type=\"roughconductor\"><string name=\"material\" value=\"Au\"/></bsdf>",
+    "<bsdf type=\"twosided\"></bsdf>",
+    "<texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"tex.png\"/></texture>",
+    "<spectrum name=\"reflectance\" value=\"400:1, 300:2\"/>",
+    "<srgb name=\"reflectance\" value=\"#zz\"/>",
+    "<!DOCTYPE scene [<!ENTITY a \"aaaa\">]>",
+    "&a;",
+    "<",
+    ">",
+    "\"",
+    "/>",
+];
+
+/// A Mitsuba 3 scene using every kind of element the importer maps (besides the bundled
+/// box, which is in 0.6 spelling).
+const MITSUBA_SCENE: &str = r#"<scene version="3.0.0">
+<default name="spp" value="2"/>
+<integrator type="path"><integer name="max_depth" value="4"/></integrator>
+<sensor type="thinlens"><float name="fov" value="30"/><string name="fov_axis" value="smaller"/>
+<float name="aperture_radius" value="0.01"/><float name="focus_distance" value="6"/>
+<transform name="to_world"><lookat origin="0, 1, 6.8" target="0, 1, 0" up="0, 1, 0"/></transform>
+<sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
+<film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="6"/></film></sensor>
+<texture type="bitmap" id="t"><string name="filename" value="tex.png"/></texture>
+<bsdf type="roughplastic" id="p"><ref name="diffuse_reflectance" id="t"/><float name="alpha" value="0.2"/></bsdf>
+<emitter type="spot"><transform name="to_world"><lookat origin="0, 1.9, 0" target="0, 0, 0" up="1, 0, 0"/></transform>
+<rgb name="intensity" value="3"/><float name="cutoff_angle" value="30"/></emitter>
+<emitter type="point"><point name="position" x="0" y="1" z="0"/></emitter>
+<emitter type="directional"><vector name="direction" x="0" y="-1" z="-1"/></emitter>
+<emitter type="constant"><rgb name="radiance" value="0.1"/></emitter>
+<shape type="sphere"><point name="center" x="0.5" y="0.3" z="0"/><float name="radius" value="0.2"/><ref id="p"/></shape>
+<shape type="disk"><transform name="to_world"><scale value="0.2"/><rotate x="1" angle="90"/><translate y="1.9"/></transform>
+<bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf><emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>
+<shape type="rectangle"><transform name="to_world"><rotate x="1" angle="-90"/></transform>
+<bsdf type="roughconductor"><rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/><float name="alpha" value="0.1"/></bsdf></shape>
+<shape type="cube"><transform name="to_world"><scale value="0.3"/></transform><bsdf type="dielectric"/></shape>
+<shape type="ply"><string name="filename" value="tall_box.ply"/><boolean name="flip_normals" value="true"/></shape>
+</scene>
+"#;
+
+/// A directory with the bundled Mitsuba Cornell box (its PLY blocks beside it, as the
+/// scene's `../cornell_pbrt/` paths expect) and a texture.
+fn mitsuba_dir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    let (xml, ply) = (dir.join("cornell_mitsuba"), dir.join("cornell_pbrt"));
+    std::fs::create_dir_all(&xml).expect("dir");
+    std::fs::create_dir_all(&ply).expect("dir");
+    for f in ["scene.xml", "materials.xml"] {
+        std::fs::copy(repo().join("scenes/cornell_mitsuba").join(f), xml.join(f)).expect("copy");
+    }
+    for f in ["short_box.ply", "tall_box.ply"] {
+        std::fs::copy(repo().join("scenes/cornell_pbrt").join(f), ply.join(f)).expect("copy");
+        std::fs::copy(repo().join("scenes/cornell_pbrt").join(f), xml.join(f)).expect("copy");
+    }
+    std::fs::write(xml.join("tex.png"), png_bytes()).expect("png");
+    xml
+}
+
+#[test]
+fn mitsuba_mutations() {
+    let dir = mitsuba_dir("mutation_mitsuba");
+    let path = dir.join("scene.xml");
+    let bundled = std::fs::read(&path).expect("scene");
+    let seeds = vec![bundled, MITSUBA_SCENE.as_bytes().to_vec()];
+    for s in &seeds {
+        let text = String::from_utf8_lossy(s).into_owned();
+        let r = Scene::load_str(&path, text, &Overrides::default());
+        assert!(
+            r.is_ok(),
+            "seed does not load: {:?}",
+            r.err().map(|e| e.to_string())
+        );
+    }
+    // The mutants are read from a copy, so that `<include filename="scene.xml">` reads the
+    // original.
+    let mutant = dir.join("mutant.xml");
+    fuzz("mitsuba", 23, seeds, MITSUBA_KEYS, false, move |input| {
         judge_scene_text(&mutant, input, &dir)
     });
 }

@@ -74,15 +74,27 @@ pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
                 return Err(Error::input(
                     path,
                     None,
-                    format!("vertex {:?} {}", v.to_array(), crate::limits::position_rule()),
+                    format!(
+                        "vertex {:?} {}",
+                        v.to_array(),
+                        crate::limits::position_rule()
+                    ),
                 ));
             }
             m.positions.push(v);
         }
         all_n &= mesh.normals.len() == 3 * n;
         all_uv &= mesh.texcoords.len() == 2 * n;
-        normals.extend(mesh.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
-        uvs.extend(mesh.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
+        normals.extend(
+            mesh.normals
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
+        );
+        uvs.extend(
+            mesh.texcoords
+                .chunks_exact(2)
+                .map(|c| Vec2::new(c[0], c[1])),
+        );
         for t in mesh.indices.chunks_exact(3) {
             if t.iter().any(|&i| i as usize >= n) {
                 return Err(Error::input(
@@ -91,7 +103,8 @@ pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
                     "face refers to a vertex that does not exist",
                 ));
             }
-            m.triangles.push([t[0], t[1], t[2]].map(|i| first as u32 + i));
+            m.triangles
+                .push([t[0], t[1], t[2]].map(|i| first as u32 + i));
         }
     }
     let finite = |v: &Vec3| v.is_finite() && v.length_squared() > 0.0;

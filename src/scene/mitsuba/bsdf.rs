@@ -116,8 +116,7 @@ impl Loader {
         default: Option<f64>,
     ) -> Result<Option<Param>> {
         let line = p.get(name).map_or(0, |n| src.line(n));
-        Ok(p
-            .float(self, src, name)?
+        Ok(p.float(self, src, name)?
             .or(default)
             .map(|v| Param::new("float", pbrt_name, Value::Nums(vec![v]), line)))
     }
@@ -131,7 +130,9 @@ impl Loader {
     }
 
     fn bsdf_inner(&mut self, src: &Src, n: Node) -> Result<Option<u32>> {
-        let ty = self.attr(src, n, "type")?.ok_or_else(|| need_type(src, n))?;
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         let p = Props::of(self, src, n)?;
         let name = self.attr(src, n, "id")?.unwrap_or_else(|| ty.clone());
@@ -155,9 +156,9 @@ impl Loader {
                 return Err(src.error(n, format!("bsdf {ty:?} needs a nested <bsdf>")));
             };
             match ty.as_str() {
-                "twosided" if nested.len() > 1 => {
-                    self.imp.approx(&at, "twosided with two bsdfs: the front one on both sides")
-                }
+                "twosided" if nested.len() > 1 => self
+                    .imp
+                    .approx(&at, "twosided with two bsdfs: the front one on both sides"),
                 "twosided" => {}
                 "mask" => {
                     p.ignore(&["opacity"]);
@@ -169,7 +170,8 @@ impl Loader {
                 }
                 _ => {
                     p.ignore(&["scale", "flip_invert"]);
-                    self.imp.approx(&at, format!("{ty} ignored: the nested bsdf only"));
+                    self.imp
+                        .approx(&at, format!("{ty} ignored: the nested bsdf only"));
                 }
             }
             // Textures given as properties (a bump map, a mask's opacity) are not read.
@@ -177,7 +179,8 @@ impl Loader {
             return Ok(first);
         }
         if !nested.is_empty() {
-            self.imp.warn(&at, at.1, format!("bsdf {ty:?}: nested bsdfs ignored"));
+            self.imp
+                .warn(&at, at.1, format!("bsdf {ty:?}: nested bsdfs ignored"));
         }
         let mut list: Vec<Option<Param>> = Vec::new();
         let rough = ty.starts_with("rough");
@@ -189,14 +192,24 @@ impl Loader {
             } else {
                 list.push(me.float_param(src, &p, "alpha", "roughness", Some(default))?);
             }
-            list.push(Some(Param::new("bool", "remaproughness", Value::Bools(vec![false]), at.1)));
+            list.push(Some(Param::new(
+                "bool",
+                "remaproughness",
+                Value::Bools(vec![false]),
+                at.1,
+            )));
             p.ignore(&["distribution", "sample_visible"]);
             Ok(())
         };
         let eta = |me: &Loader, default: f64| -> Result<Option<Param>> {
             let int = me.ior(src, &p, "int_ior", default)?;
             let ext = me.ior(src, &p, "ext_ior", 1.000_277)?;
-            Ok(Some(Param::new("float", "eta", Value::Nums(vec![int / ext]), at.1)))
+            Ok(Some(Param::new(
+                "float",
+                "eta",
+                Value::Nums(vec![int / ext]),
+                at.1,
+            )))
         };
         let pbrt_ty = match ty.as_str() {
             "diffuse" => {
@@ -225,15 +238,22 @@ impl Loader {
                 } else if mat == "none" {
                     list.push(
                         self.spectral(src, &p, "specular_reflectance", "reflectance")?
-                            .or(Some(Param::new("rgb", "reflectance", Value::Nums(vec![1.0; 3]), at.1))),
+                            .or(Some(Param::new(
+                                "rgb",
+                                "reflectance",
+                                Value::Nums(vec![1.0; 3]),
+                                at.1,
+                            ))),
                     );
                 } else {
                     let known = ["Au", "Ag", "Al", "Cu", "CuZn"].contains(&mat.as_str());
                     let m = if known {
                         mat.as_str()
                     } else {
-                        self.imp
-                            .approx(&at, format!("conductor material {mat:?} unknown here: copper used"));
+                        self.imp.approx(
+                            &at,
+                            format!("conductor material {mat:?} unknown here: copper used"),
+                        );
                         "Cu"
                     };
                     for (k, part) in [("eta", "eta"), ("k", "k")] {
@@ -247,7 +267,12 @@ impl Loader {
             "dielectric" | "roughdielectric" | "thindielectric" => {
                 list.push(eta(self, 1.5046)?);
                 if ty == "thindielectric" {
-                    list.push(Some(Param::new("float", "roughness", Value::Nums(vec![0.0]), at.1)));
+                    list.push(Some(Param::new(
+                        "float",
+                        "roughness",
+                        Value::Nums(vec![0.0]),
+                        at.1,
+                    )));
                 } else {
                     alpha(self, &mut list)?;
                 }
@@ -273,8 +298,7 @@ impl Loader {
             list: list.into_iter().flatten().collect(),
         };
         if !self.in_twosided(n) {
-            self.imp
-                .approx(&at, "one-sided bsdf rendered two-sided");
+            self.imp.approx(&at, "one-sided bsdf rendered two-sided");
         }
         self.imp.material(pbrt_ty, &name, &params, &at)
     }
@@ -300,7 +324,9 @@ impl Loader {
 
     /// Reads a `<texture>` and returns its name in the importer's texture table.
     pub(super) fn texture(&mut self, src: &Src, n: Node) -> Result<String> {
-        let ty = self.attr(src, n, "type")?.ok_or_else(|| need_type(src, n))?;
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         let p = Props::of(self, src, n)?;
         for o in &p.objects {
@@ -332,7 +358,8 @@ impl Loader {
                     }
                 }
                 p.ignore(&["to_uv"]);
-                self.imp.approx(&at, "checkerboard texture replaced by its mean colour");
+                self.imp
+                    .approx(&at, "checkerboard texture replaced by its mean colour");
                 Tex::Const((c[0] + c[1]) * 0.5)
             }
             other => {

@@ -41,7 +41,12 @@ pub struct EnvMap {
 }
 
 fn rgb_param(name: &str, c: Rgb, line: usize) -> Param {
-    Param::new("rgb", name, Value::Nums(c.to_array().map(f64::from).to_vec()), line)
+    Param::new(
+        "rgb",
+        name,
+        Value::Nums(c.to_array().map(f64::from).to_vec()),
+        line,
+    )
 }
 
 fn vec_param(name: &str, v: DVec3, line: usize) -> Param {
@@ -50,7 +55,13 @@ fn vec_param(name: &str, v: DVec3, line: usize) -> Param {
 
 impl Loader {
     /// A spectrum property as RGB (a texture is refused: emitters take none here).
-    pub(super) fn spectrum_value(&mut self, src: &Src, p: &Props, name: &str, default: Rgb) -> Result<Rgb> {
+    pub(super) fn spectrum_value(
+        &mut self,
+        src: &Src,
+        p: &Props,
+        name: &str,
+        default: Rgb,
+    ) -> Result<Rgb> {
         let Some(n) = p.get(name) else {
             return Ok(default);
         };
@@ -58,7 +69,10 @@ impl Loader {
             Some(c) => Ok(c),
             None => {
                 let at = src.at(n);
-                self.imp.approx(&at, format!("{name}: a texture here is unsupported: 1 used"));
+                self.imp.approx(
+                    &at,
+                    format!("{name}: a texture here is unsupported: 1 used"),
+                );
                 Ok(Rgb::ONE)
             }
         }
@@ -75,7 +89,9 @@ impl Loader {
 
     /// An `<emitter>` outside a shape.
     pub(super) fn emitter(&mut self, src: &Src, n: Node) -> Result<()> {
-        let ty = self.attr(src, n, "type")?.ok_or_else(|| need_type(src, n))?;
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         let p = Props::of(self, src, n)?;
         for o in &p.objects {
@@ -99,12 +115,28 @@ impl Loader {
                 let cutoff = p.float_or(self, src, "cutoff_angle", 20.0)?;
                 let beam = p.float_or(self, src, "beam_width", cutoff * 0.75)?;
                 if !(cutoff > 0.0 && cutoff <= 90.0 && (0.0..=cutoff).contains(&beam)) {
-                    return Err(src.error(n, "spot: need 0 < cutoff_angle <= 90 and 0 <= beam_width <= cutoff_angle"));
+                    return Err(src.error(
+                        n,
+                        "spot: need 0 < cutoff_angle <= 90 and 0 <= beam_width <= cutoff_angle",
+                    ));
                 }
-                self.imp.approx(&at, "spot falloff smooth in cosine (Mitsuba's is linear in angle)");
+                self.imp.approx(
+                    &at,
+                    "spot falloff smooth in cosine (Mitsuba's is linear in angle)",
+                );
                 list.push(rgb_param("I", i, line));
-                list.push(Param::new("float", "coneangle", Value::Nums(vec![cutoff]), line));
-                list.push(Param::new("float", "conedelta", Value::Nums(vec![cutoff - beam]), line));
+                list.push(Param::new(
+                    "float",
+                    "coneangle",
+                    Value::Nums(vec![cutoff]),
+                    line,
+                ));
+                list.push(Param::new(
+                    "float",
+                    "conedelta",
+                    Value::Nums(vec![cutoff - beam]),
+                    line,
+                ));
                 list.push(vec_param("from", DVec3::ZERO, line));
                 list.push(vec_param("to", DVec3::Z, line));
                 "spot"
@@ -147,18 +179,25 @@ impl Loader {
                 return Ok(());
             }
             "area" => {
-                self.imp.warn(&at, at.1, "an area emitter outside a shape emits nothing: ignored");
+                self.imp.warn(
+                    &at,
+                    at.1,
+                    "an area emitter outside a shape emits nothing: ignored",
+                );
                 p.ignore(&["radiance"]);
                 self.report(src, &p, "emitter \"area\"");
                 return Ok(());
             }
             other => {
                 p.ignore(&p.list.iter().map(|q| q.name.as_str()).collect::<Vec<_>>());
-                self.imp.approx(&at, format!("emitter {other:?} unsupported: skipped"));
+                self.imp
+                    .approx(&at, format!("emitter {other:?} unsupported: skipped"));
                 return Ok(());
             }
         };
-        if pbrt_ty == "infinite" && (self.envmap.is_some() || self.lights.iter().any(|l| l.ty == "infinite")) {
+        if pbrt_ty == "infinite"
+            && (self.envmap.is_some() || self.lights.iter().any(|l| l.ty == "infinite"))
+        {
             return Err(src.error(n, "only one environment emitter is supported"));
         }
         self.report(src, &p, &format!("emitter {ty:?}"));
@@ -173,16 +212,23 @@ impl Loader {
 
     /// A `<sensor>` with its film and sampler.
     pub(super) fn sensor(&mut self, src: &Src, n: Node) -> Result<()> {
-        let ty = self.attr(src, n, "type")?.ok_or_else(|| need_type(src, n))?;
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         if self.sensor_seen {
-            self.imp.warn(&at, at.1, "a second <sensor> ignored (the first one renders)");
+            self.imp.warn(
+                &at,
+                at.1,
+                "a second <sensor> ignored (the first one renders)",
+            );
             return Ok(());
         }
         self.sensor_seen = true;
         let p = Props::of(self, src, n)?;
         if !matches!(ty.as_str(), "perspective" | "thinlens") {
-            self.imp.approx(&at, format!("sensor {ty:?} rendered as perspective"));
+            self.imp
+                .approx(&at, format!("sensor {ty:?} rendered as perspective"));
         }
         let to_world = p.transform(self, src, "to_world")?;
         let axis = match p.string(self, src, "fov_axis")?.as_deref() {
@@ -193,23 +239,43 @@ impl Loader {
             Some("diagonal") => FovAxis::Diagonal,
             Some(other) => {
                 let node = p.get("fov_axis").unwrap_or(n);
-                return Err(src.error(node, format!("fov_axis {other:?} is not x, y, smaller, larger or diagonal")));
+                return Err(src.error(
+                    node,
+                    format!("fov_axis {other:?} is not x, y, smaller, larger or diagonal"),
+                ));
             }
         };
         let (fov, axis) = match p.float(self, src, "fov")? {
             Some(f) => (f, axis),
             None => {
-                let f = p.string(self, src, "focal_length")?.unwrap_or_else(|| "50mm".into());
-                let mm = f.trim().trim_end_matches("mm").trim().parse::<f64>().ok().filter(|v| *v > 0.0 && v.is_finite());
+                let f = p
+                    .string(self, src, "focal_length")?
+                    .unwrap_or_else(|| "50mm".into());
+                let mm = f
+                    .trim()
+                    .trim_end_matches("mm")
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| *v > 0.0 && v.is_finite());
                 let Some(mm) = mm else {
-                    return Err(src.error(p.get("focal_length").unwrap_or(n), format!("focal_length {f:?} is not a length in mm")));
+                    return Err(src.error(
+                        p.get("focal_length").unwrap_or(n),
+                        format!("focal_length {f:?} is not a length in mm"),
+                    ));
                 };
                 (2.0 * (36.0 / (2.0 * mm)).atan().to_degrees(), FovAxis::X)
             }
         };
         let lens = p.float_or(self, src, "aperture_radius", 0.0)?;
         let focus = p.float_or(self, src, "focus_distance", 1e6)?;
-        p.ignore(&["near_clip", "far_clip", "shutter_open", "shutter_close", "srf"]);
+        p.ignore(&[
+            "near_clip",
+            "far_clip",
+            "shutter_open",
+            "shutter_close",
+            "srf",
+        ]);
         for k in ["principal_point_offset_x", "principal_point_offset_y"] {
             if p.float(self, src, k)?.is_some_and(|v| v != 0.0) {
                 self.imp.approx(&at, format!("sensor {k} ignored"));
@@ -232,8 +298,12 @@ impl Loader {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(src.error(n, "sensor: fov must be in (0, 180) degrees"));
         }
-        if !(lens >= 0.0 && focus > 0.0) {
-            return Err(src.error(n, "sensor: aperture_radius must be >= 0 and focus_distance > 0"));
+        if !(lens >= 0.0 && focus > 0.0 && (lens as f32).is_finite() && (focus as f32).is_finite())
+        {
+            return Err(src.error(
+                n,
+                "sensor: aperture_radius must be >= 0 and focus_distance > 0",
+            ));
         }
         // Mitsuba's camera `+x` points to the image's left: the frame handed on has it
         // turned to the right.
@@ -266,10 +336,16 @@ impl Loader {
             "compensate",
             "attach_log",
         ]);
-        for k in ["crop_offset_x", "crop_offset_y", "crop_width", "crop_height"] {
+        for k in [
+            "crop_offset_x",
+            "crop_offset_y",
+            "crop_width",
+            "crop_height",
+        ] {
             if p.get(k).is_some() {
                 let at = src.at(n);
-                self.imp.approx(&at, "film crop window ignored (whole image rendered)");
+                self.imp
+                    .approx(&at, "film crop window ignored (whole image rendered)");
             }
         }
         for o in &p.objects {
@@ -308,11 +384,22 @@ impl Loader {
             let pbrt_depth = match d {
                 -1 => bounces_max + 1,
                 1 => {
-                    self.imp.approx(&at, "max_depth 1 (emitters only) rendered with direct light");
+                    self.imp.approx(
+                        &at,
+                        "max_depth 1 (emitters only) rendered with direct light",
+                    );
                     1
                 }
                 d if (2..=bounces_max + 2).contains(&d) => d - 1,
-                d => return Err(src.error(node.unwrap_or(n), format!("max_depth must be -1 or in 1..={}, got {d}", bounces_max + 2))),
+                d => {
+                    return Err(src.error(
+                        node.unwrap_or(n),
+                        format!(
+                            "max_depth must be -1 or in 1..={}, got {d}",
+                            bounces_max + 2
+                        ),
+                    ))
+                }
             };
             self.imp.options.maxdepth = (pbrt_depth as f64, Some(at));
         }
@@ -381,17 +468,32 @@ impl Loader {
                     .iter()
                     .find(|&&t| !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION))
                 {
-                    return Err(crate::error::Error::input(&e.file, None, format!("environment texel times scale {t} {}", crate::limits::emission_rule(crate::limits::MAX_EMISSION))));
+                    return Err(crate::error::Error::input(
+                        &e.file,
+                        None,
+                        format!(
+                            "environment texel times scale {t} {}",
+                            crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                        ),
+                    ));
                 }
                 Environment::new(w, h, texels, 0.0, crate::scene::DEFAULT_ENV_VPLS)
             }
             Err(err) => {
-                self.imp.warn(&e.at, e.at.1, format!("envmap: {err}: a constant environment of radiance scale used"));
+                self.imp.warn(
+                    &e.at,
+                    e.at.1,
+                    format!("envmap: {err}: a constant environment of radiance scale used"),
+                );
                 Environment::constant(Rgb::splat(e.scale), crate::scene::DEFAULT_ENV_VPLS)
             }
         };
         if !env.integral().is_finite() {
-            return Err(crate::error::Error::input(&e.at.0, Some(e.at.1), "envmap: too bright (overflows)"));
+            return Err(crate::error::Error::input(
+                &e.at.0,
+                Some(e.at.1),
+                "envmap: too bright (overflows)",
+            ));
         }
         self.imp.lights.environment = Some(env);
         Ok(())

@@ -232,8 +232,11 @@ impl Loader {
                     let m = self.bsdf(src, n)?;
                     if !n.has_attribute("id") {
                         let at = src.at(n);
-                        self.imp
-                            .warn(&at, at.1, "<bsdf> without an id cannot be referenced: ignored");
+                        self.imp.warn(
+                            &at,
+                            at.1,
+                            "<bsdf> without an id cannot be referenced: ignored",
+                        );
                     }
                     self.register(src, n, Object::Bsdf(m))?;
                 }
@@ -253,7 +256,11 @@ impl Loader {
                 }
                 "path" => {
                     let at = src.at(n);
-                    self.imp.warn(&at, at.1, "<path> ignored: files are found relative to the scene file");
+                    self.imp.warn(
+                        &at,
+                        at.1,
+                        "<path> ignored: files are found relative to the scene file",
+                    );
                 }
                 other => {
                     let at = src.at(n);
@@ -326,7 +333,11 @@ pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
     let mut ld = Loader::new();
     match root.attribute("version") {
         Some(v) if v.trim().starts_with("0.") => ld.version = 0,
-        Some(v) if v.trim().split('.').next().is_some_and(|m| m.parse::<u32>().is_ok()) => {}
+        Some(v)
+            if v.trim()
+                .split('.')
+                .next()
+                .is_some_and(|m| m.parse::<u32>().is_ok()) => {}
         Some(v) => return Err(src.error(root, format!("<scene version={v:?}> is not a version"))),
         None => {
             let at = src.at(root);

@@ -194,7 +194,10 @@ pub fn colour(ld: &mut Loader, src: &Src, n: Node) -> Result<Option<Rgb>> {
             let v = ld.value(src, n)?;
             let v = v.trim();
             let c = if let Some(hex) = v.strip_prefix('#') {
-                let byte = |i: usize| hex.get(i..i + 2).and_then(|h| u8::from_str_radix(h, 16).ok());
+                let byte = |i: usize| {
+                    hex.get(i..i + 2)
+                        .and_then(|h| u8::from_str_radix(h, 16).ok())
+                };
                 match (hex.len(), byte(0), byte(2), byte(4)) {
                     (6, Some(r), Some(g), Some(b)) => Some([r, g, b].map(|x| f64::from(x) / 255.0)),
                     _ => None,
@@ -232,10 +235,8 @@ pub fn colour(ld: &mut Loader, src: &Src, n: Node) -> Result<Option<Rgb>> {
         }
         "spectrum" => {
             if n.has_attribute("filename") || n.has_attribute("type") {
-                ld.imp.approx(
-                    &src.at(n),
-                    "spectrum from a file or plug-in replaced by 1",
-                );
+                ld.imp
+                    .approx(&src.at(n), "spectrum from a file or plug-in replaced by 1");
                 return Ok(Some(Rgb::ONE));
             }
             let v = ld.value(src, n)?;
@@ -279,7 +280,10 @@ fn xyz(ld: &Loader, src: &Src, n: Node, default: f64) -> Result<DVec3> {
             }
             // `<scale value="2"/>`: uniform.
             Some([s]) if tag == "scale" && s.is_finite() => Ok(DVec3::splat(*s)),
-            _ => Err(src.error(n, format!("<{tag}>: value {v:?} is not three finite numbers"))),
+            _ => Err(src.error(
+                n,
+                format!("<{tag}>: value {v:?} is not three finite numbers"),
+            )),
         };
     }
     let mut out = [default; 3];
@@ -290,7 +294,9 @@ fn xyz(ld: &Loader, src: &Src, n: Node, default: f64) -> Result<DVec3> {
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| src.error(n, format!("<{tag}>: {a}={v:?} is not a finite number")))?;
+                .ok_or_else(|| {
+                    src.error(n, format!("<{tag}>: {a}={v:?} is not a finite number"))
+                })?;
         }
     }
     Ok(DVec3::from_array(out))
@@ -337,7 +343,11 @@ pub fn transform(ld: &Loader, src: &Src, node: Node) -> Result<DMat4> {
                 let angle = angle.trim().parse::<f64>().ok().filter(|a| a.is_finite());
                 match (axis == DVec3::ZERO, angle) {
                     (false, Some(a)) => DMat4::from_axis_angle(axis, a.to_radians()),
-                    _ => return Err(src.error(c, "<rotate> needs a non-zero axis and a finite angle")),
+                    _ => {
+                        return Err(
+                            src.error(c, "<rotate> needs a non-zero axis and a finite angle")
+                        )
+                    }
                 }
             }
             "matrix" => {
@@ -360,7 +370,10 @@ pub fn transform(ld: &Loader, src: &Src, node: Node) -> Result<DMat4> {
                 },
             )
             .ok_or_else(|| {
-                src.error(c, "<lookat>: origin equals target, or up is parallel to the view")
+                src.error(
+                    c,
+                    "<lookat>: origin equals target, or up is parallel to the view",
+                )
             })?,
             other => return Err(src.error(c, format!("unknown transform operation <{other}>"))),
         };
@@ -374,5 +387,8 @@ pub fn transform(ld: &Loader, src: &Src, node: Node) -> Result<DMat4> {
 
 /// The error for an element with no `type` attribute.
 pub fn need_type(src: &Src, n: Node) -> Error {
-    src.error(n, format!("<{}> needs a type attribute", n.tag_name().name()))
+    src.error(
+        n,
+        format!("<{}> needs a type attribute", n.tag_name().name()),
+    )
 }

@@ -64,7 +64,9 @@ fn cube() -> PlyMesh {
 impl Loader {
     /// A `<shape>`: its geometry, BSDF and area emitter.
     pub(super) fn shape(&mut self, src: &Src, n: Node) -> Result<()> {
-        let ty = self.attr(src, n, "type")?.ok_or_else(|| need_type(src, n))?;
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         let p = Props::of(self, src, n)?;
         let what = format!("shape {ty:?}");
@@ -80,24 +82,38 @@ impl Loader {
                 "bsdf" => material = Some(self.bsdf(src, *o)?),
                 "ref" => match self.reference(src, *o)? {
                     Object::Bsdf(m) => material = Some(m),
-                    _ => self.stray(src, *o, &what),
+                    Object::Texture(_) => self.stray(src, *o, &what),
+                    Object::Other(kind) => {
+                        let at = src.at(*o);
+                        self.imp
+                            .warn(&at, at.1, format!("{what}: ref to a {kind} ignored"));
+                    }
                 },
                 "emitter" => {
-                    let ety = self.attr(src, *o, "type")?.ok_or_else(|| need_type(src, *o))?;
+                    let ety = self
+                        .attr(src, *o, "type")?
+                        .ok_or_else(|| need_type(src, *o))?;
                     let ep = Props::of(self, src, *o)?;
                     if ety != "area" {
                         let eat = src.at(*o);
-                        self.imp.approx(&eat, format!("emitter {ety:?} on a shape unsupported: skipped"));
+                        self.imp.approx(
+                            &eat,
+                            format!("emitter {ety:?} on a shape unsupported: skipped"),
+                        );
                         ep.ignore(&ep.list.iter().map(|q| q.name.as_str()).collect::<Vec<_>>());
                         continue;
                     }
-                    let radiance = self.spectrum_value(src, &ep, "radiance", crate::math::Rgb::ONE)?;
+                    let radiance =
+                        self.spectrum_value(src, &ep, "radiance", crate::math::Rgb::ONE)?;
                     self.emission_ok(src, *o, "area emitter radiance", radiance)?;
                     for q in &ep.objects {
                         self.stray(src, *q, "emitter \"area\"");
                     }
                     self.report(src, &ep, "emitter \"area\"");
-                    area = Some(AreaLight { radiance, power: None });
+                    area = Some(AreaLight {
+                        radiance,
+                        power: None,
+                    });
                 }
                 _ => self.stray(src, *o, &what),
             }
@@ -142,11 +158,22 @@ impl Loader {
                 }
                 let m = sphere(r);
                 let ctm = to_world * DMat4::from_translation(c);
-                return self.push_shape(src, n, &p, Geometry::Mesh(Arc::new(m)), ctm, flip, false, material, area);
+                return self.push_shape(
+                    src,
+                    n,
+                    &p,
+                    Geometry::Mesh(Arc::new(m)),
+                    ctm,
+                    flip,
+                    false,
+                    material,
+                    area,
+                );
             }
             other => {
                 p.ignore(&p.list.iter().map(|q| q.name.as_str()).collect::<Vec<_>>());
-                self.imp.approx(&at, format!("shape {other:?} unsupported: skipped"));
+                self.imp
+                    .approx(&at, format!("shape {other:?} unsupported: skipped"));
                 return Ok(());
             }
         };
@@ -166,7 +193,9 @@ impl Loader {
         // A mesh's front is its world-space winding: `place` rewinds when the transform
         // changes handedness, which this undoes.
         let reverse = flip ^ (mesh_rule && to_world.determinant() < 0.0);
-        self.push_shape(src, n, &p, geometry, to_world, reverse, by_normals, material, area)
+        self.push_shape(
+            src, n, &p, geometry, to_world, reverse, by_normals, material, area,
+        )
     }
 
     #[allow(clippy::too_many_arguments)]

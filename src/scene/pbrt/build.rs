@@ -637,9 +637,10 @@ impl Importer {
             h,
         )
         .ok_or_else(|| err("Camera: the transform is degenerate"))?;
-        if !(c.lens_radius.is_finite()
+        // Finite as the camera's f32, too.
+        if !((c.lens_radius as f32).is_finite()
             && c.lens_radius >= 0.0
-            && c.focal_distance.is_finite()
+            && (c.focal_distance as f32).is_finite()
             && c.focal_distance > 0.0)
         {
             return Err(err(
