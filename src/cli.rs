@@ -59,7 +59,7 @@ pub enum Command {
     },
     /// Print a scene's triangles, emitters, lights and bounds.
     Info {
-        /// Scene file (TOML, or pbrt-v4 `.pbrt`).
+        /// Scene file (TOML, pbrt-v4 `.pbrt`, or Mitsuba 3/0.6 `.xml`).
         scene: PathBuf,
     },
     /// Compare an image against a reference: relative errors (mean, MSE, RMSE, p99, max,
@@ -99,7 +99,7 @@ pub enum BackendArg {
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (TOML, or pbrt-v4 `.pbrt`).
+    /// Scene file (TOML, pbrt-v4 `.pbrt`, or Mitsuba 3/0.6 `.xml`).
     pub scene: PathBuf,
     /// Many-light method [default: the scene's `[render] method`, else brute]; each
     /// method's flags are listed under its heading and refused with another method.
@@ -171,7 +171,7 @@ pub struct RenderArgs {
 /// `manylight prepare`: the scene options that decide the VPLs (as `render` has them).
 #[derive(Args, Debug)]
 pub struct PrepareArgs {
-    /// Scene file (TOML, or pbrt-v4 `.pbrt`).
+    /// Scene file (TOML, pbrt-v4 `.pbrt`, or Mitsuba 3/0.6 `.xml`).
     pub scene: PathBuf,
     /// The preparation file.
     #[arg(long, short, value_name = "PREP.bin")]
@@ -193,7 +193,7 @@ pub struct PrepareArgs {
 /// `manylight sweep`: error against time.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Scene file (TOML, or pbrt-v4 `.pbrt`).
+    /// Scene file (TOML, pbrt-v4 `.pbrt`, or Mitsuba 3/0.6 `.xml`).
     pub scene: PathBuf,
     /// Methods to sweep, comma-separated. Knobs: brute `vpl_fraction` (1/64, 1/16, 1/4, 1:
     /// a stratified subset of the VPLs, scaled up), lightcuts and mdlc `error` (0.1 …

@@ -4,7 +4,7 @@
 //! [`render::render`]):
 //!
 //! ```text
-//! scene.toml | scene.pbrt ──scene::Scene::load──▶ Scene (triangles, materials, emitters, camera, VPL settings, warnings)
+//! scene.toml | scene.pbrt | scene.xml ──scene::Scene::load──▶ Scene (triangles, materials, emitters, camera, VPL settings, warnings)
 //! Scene ──visibility::build(kind)──▶ Box<dyn Visibility>   (embree | bvh | brute)
 //! Scene + vis ──light::generate──▶ LightSet (omni / oriented / directional arrays)
 //! Scene + vis ──gather::trace──▶ GatherBuffer (gather points per pixel)

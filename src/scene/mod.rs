@@ -1,7 +1,8 @@
 //! The immutable scene: triangles, materials, emitters, camera and VPL settings.
 //!
 //! Loaded from a TOML scene file ([`mod@file`]) that references OBJ/MTL meshes ([`obj`]),
-//! or from a pbrt-v4 scene with PLY meshes ([`pbrt`], [`ply`]), told by the extension.
+//! or from a pbrt-v4 scene with PLY meshes ([`pbrt`], [`ply`]) or a Mitsuba 3/0.6 scene
+//! ([`mitsuba`]), told by the extension.
 //! Nothing here knows about solvers.
 
 pub mod camera;

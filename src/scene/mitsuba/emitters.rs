@@ -163,7 +163,7 @@ impl Loader {
                 let f = p.string(self, src, "filename")?.unwrap_or_default();
                 let scale = p.float_or(self, src, "scale", 1.0)?;
                 p.ignore(&["filter_type", "wrap_mode", "mis_compensation"]);
-                if !(scale >= 0.0) || scale > 1e6 {
+                if !(0.0..=1e6).contains(&scale) {
                     return Err(src.error(n, "envmap: scale must be in [0, 1e6]"));
                 }
                 if self.envmap.is_some() || self.lights.iter().any(|l| l.ty == "infinite") {

@@ -7,6 +7,9 @@
 //! Whatever cannot be represented exactly is a warning with its file and line
 //! ([`crate::scene::Scene::warnings`]), and the approximations are summed up in one line;
 //! whatever would make the scene wrong if skipped is an error.
+//!
+//! The [`Importer`] (material, texture and light mapping, shape placement, camera set-up and
+//! the scene's assembly) is also the Mitsuba importer's back end ([`crate::scene::mitsuba`]).
 
 pub(crate) mod build;
 pub(crate) mod envmap;
