@@ -4,9 +4,10 @@
 
 use crate::cli::{manylight, scratch};
 use crate::common::repo;
+use crate::pbrt::{close, has_warning, load_as, load_ok, write};
 use glam::Vec3;
 use manylight::scene::{Overrides, Scene};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A camera at +10 z looking at the origin, 8 × 8 pixels.
 const CAM: &str = r#"<sensor type="perspective"><float name="fov" value="40"/>
@@ -15,38 +16,17 @@ const CAM: &str = r#"<sensor type="perspective"><float name="fov" value="40"/>
 </sensor>
 "#;
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    if let Some(parent) = p.parent() {
-        std::fs::create_dir_all(parent).expect("dir");
-    }
-    std::fs::write(&p, text).expect("write");
-    p
-}
-
 /// A version-3 scene of `body` (after the camera).
 fn scene(body: &str) -> String {
     format!("<scene version=\"3.0.0\">\n{CAM}{body}\n</scene>\n")
 }
 
 fn load_in(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
-    Scene::load(&write(dir, "scene.xml", text), &Overrides::default())
+    load_as(dir, "scene.xml", text)
 }
 
 fn load(test: &str, text: &str) -> Scene {
-    let dir = scratch(test);
-    match load_in(&dir, text) {
-        Ok(s) => s,
-        Err(e) => panic!("{test}: {e}"),
-    }
-}
-
-fn close(a: Vec3, b: Vec3) -> bool {
-    (a - b).abs().max_element() < 1e-5
-}
-
-fn has_warning(s: &Scene, needle: &str) -> bool {
-    s.warnings.iter().any(|w| w.contains(needle))
+    load_ok(test, "scene.xml", text)
 }
 
 /// A rectangle (vertices (±1, ±1, 0), the first (−1, −1, 0)) through `ops`.
@@ -247,7 +227,7 @@ fn refs_name_bsdfs_and_textures_and_aliases_and_missing_ids_are_errors() {
 <bsdf type="diffuse" id="red"><rgb name="reflectance" value="1, 0, 0"/></bsdf>
 <bsdf type="diffuse" id="textured"><ref name="reflectance" id="t"/></bsdf>
 <alias id="red" as="also_red"/>
-<shape type="rectangle"><ref id="also_red"/></shape>
+<shape type="rectangle"><ref name="bsdf" id="also_red"/></shape>
 <shape type="rectangle"><ref id="textured"/></shape>
 <shape type="rectangle"/>"#;
     let s = load_in(&dir, &scene(body)).expect("scene");

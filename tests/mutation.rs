@@ -1403,12 +1403,20 @@ fn pbrt_dir(name: &str) -> PathBuf {
     dir
 }
 
-#[test]
-fn pbrt_mutations() {
-    let dir = pbrt_dir("mutation_pbrt");
-    let path = dir.join("scene.pbrt");
+/// Fuzzes the scene importer of `dir/file`: the bundled scene and `scene` are the seeds
+/// (both must load). The mutants are read from a copy, `dir/mutant`, so that an include of
+/// `file` reads the original.
+fn fuzz_importer(
+    name: &str,
+    seed: u64,
+    dir: PathBuf,
+    (file, mutant): (&str, &str),
+    scene: &str,
+    keys: &'static [&'static str],
+) {
+    let path = dir.join(file);
     let bundled = std::fs::read(&path).expect("scene");
-    let seeds = vec![bundled, PBRT_SCENE.as_bytes().to_vec()];
+    let seeds = vec![bundled, scene.as_bytes().to_vec()];
     for s in &seeds {
         let text = String::from_utf8_lossy(s).into_owned();
         let r = Scene::load_str(&path, text, &Overrides::default());
@@ -1418,11 +1426,23 @@ fn pbrt_mutations() {
             r.err().map(|e| e.to_string())
         );
     }
-    // The mutants are read from a copy, so that `Include "scene.pbrt"` reads the original.
-    let mutant = dir.join("mutant.pbrt");
-    fuzz("pbrt", 21, seeds, PBRT_KEYS, false, move |input| {
+    let mutant = dir.join(mutant);
+    fuzz(name, seed, seeds, keys, false, move |input| {
         judge_scene_text(&mutant, input, &dir)
     });
+}
+
+#[test]
+fn pbrt_mutations() {
+    let dir = pbrt_dir("mutation_pbrt");
+    fuzz_importer(
+        "pbrt",
+        21,
+        dir,
+        ("scene.pbrt", "mutant.pbrt"),
+        PBRT_SCENE,
+        PBRT_KEYS,
+    );
 }
 
 const MITSUBA_KEYS: &[&str] = &[
@@ -1515,24 +1535,14 @@ fn mitsuba_dir(name: &str) -> PathBuf {
 #[test]
 fn mitsuba_mutations() {
     let dir = mitsuba_dir("mutation_mitsuba");
-    let path = dir.join("scene.xml");
-    let bundled = std::fs::read(&path).expect("scene");
-    let seeds = vec![bundled, MITSUBA_SCENE.as_bytes().to_vec()];
-    for s in &seeds {
-        let text = String::from_utf8_lossy(s).into_owned();
-        let r = Scene::load_str(&path, text, &Overrides::default());
-        assert!(
-            r.is_ok(),
-            "seed does not load: {:?}",
-            r.err().map(|e| e.to_string())
-        );
-    }
-    // The mutants are read from a copy, so that `<include filename="scene.xml">` reads the
-    // original.
-    let mutant = dir.join("mutant.xml");
-    fuzz("mitsuba", 23, seeds, MITSUBA_KEYS, false, move |input| {
-        judge_scene_text(&mutant, input, &dir)
-    });
+    fuzz_importer(
+        "mitsuba",
+        23,
+        dir,
+        ("scene.xml", "mutant.xml"),
+        MITSUBA_SCENE,
+        MITSUBA_KEYS,
+    );
 }
 
 #[test]

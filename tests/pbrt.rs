@@ -17,7 +17,7 @@ Film \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 8\n";
 const TRI: &str =
     "Shape \"trianglemesh\" \"point3 P\" [1 0 0  0 1 0  0 0 1] \"integer indices\" [0 1 2]\n";
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+pub(crate) fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     if let Some(parent) = p.parent() {
         std::fs::create_dir_all(parent).expect("dir");
@@ -26,23 +26,33 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-fn load_in(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
-    Scene::load(&write(dir, "scene.pbrt", text), &Overrides::default())
+/// Loads `text` written as `dir/name` (the extension picks the importer).
+pub(crate) fn load_as(dir: &Path, name: &str, text: &str) -> manylight::error::Result<Scene> {
+    Scene::load(&write(dir, name, text), &Overrides::default())
 }
 
-fn load(test: &str, text: &str) -> Scene {
+/// [`load_as`] in the scratch directory of `test`, which must load.
+pub(crate) fn load_ok(test: &str, name: &str, text: &str) -> Scene {
     let dir = scratch(test);
-    match load_in(&dir, text) {
+    match load_as(&dir, name, text) {
         Ok(s) => s,
         Err(e) => panic!("{test}: {e}"),
     }
 }
 
-fn close(a: Vec3, b: Vec3) -> bool {
+fn load_in(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
+    load_as(dir, "scene.pbrt", text)
+}
+
+fn load(test: &str, text: &str) -> Scene {
+    load_ok(test, "scene.pbrt", text)
+}
+
+pub(crate) fn close(a: Vec3, b: Vec3) -> bool {
     (a - b).abs().max_element() < 1e-5
 }
 
-fn has_warning(s: &Scene, needle: &str) -> bool {
+pub(crate) fn has_warning(s: &Scene, needle: &str) -> bool {
     s.warnings.iter().any(|w| w.contains(needle))
 }
 

@@ -324,14 +324,7 @@ impl Loader {
 
     /// Reads a `<texture>` and returns its name in the importer's texture table.
     pub(super) fn texture(&mut self, src: &Src, n: Node) -> Result<String> {
-        let ty = self
-            .attr(src, n, "type")?
-            .ok_or_else(|| need_type(src, n))?;
-        let at = src.at(n);
-        let p = Props::of(self, src, n)?;
-        for o in &p.objects {
-            self.stray(src, *o, &format!("texture {ty:?}"));
-        }
+        let (ty, at, p) = self.leaf(src, n, "texture")?;
         let tex = match ty.as_str() {
             "bitmap" => {
                 let file = p.string(self, src, "filename")?.unwrap_or_default();

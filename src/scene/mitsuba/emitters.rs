@@ -89,14 +89,7 @@ impl Loader {
 
     /// An `<emitter>` outside a shape.
     pub(super) fn emitter(&mut self, src: &Src, n: Node) -> Result<()> {
-        let ty = self
-            .attr(src, n, "type")?
-            .ok_or_else(|| need_type(src, n))?;
-        let at = src.at(n);
-        let p = Props::of(self, src, n)?;
-        for o in &p.objects {
-            self.stray(src, *o, &format!("emitter {ty:?}"));
-        }
+        let (ty, at, p) = self.leaf(src, n, "emitter")?;
         let to_world = p.transform(self, src, "to_world")?;
         let line = at.1;
         let mut list = Vec::new();

@@ -179,6 +179,24 @@ impl Loader {
         );
     }
 
+    /// The `type`, place and properties of an element that takes no nested objects (each
+    /// one is warned about).
+    fn leaf<'a, 'i>(
+        &mut self,
+        src: &Src,
+        n: Node<'a, 'i>,
+        what: &str,
+    ) -> Result<(String, At, props::Props<'a, 'i>)> {
+        let ty = self
+            .attr(src, n, "type")?
+            .ok_or_else(|| props::need_type(src, n))?;
+        let p = props::Props::of(self, src, n)?;
+        for o in &p.objects {
+            self.stray(src, *o, &format!("{what} {ty:?}"));
+        }
+        Ok((ty, src.at(n), p))
+    }
+
     /// The object `<ref id=…>` names, or an error naming the line.
     fn reference(&self, src: &Src, n: Node) -> Result<Object> {
         let id = self.attr(src, n, "id")?.unwrap_or_default();

@@ -75,7 +75,15 @@ impl<'a, 'i> Props<'a, 'i> {
         let mut objects = Vec::new();
         for c in node.children().filter(Node::is_element) {
             let tag = c.tag_name().name();
-            let named = matches!(tag, "texture" | "ref") && c.has_attribute("name");
+            // A named `ref` is a property, except Mitsuba 3's `<ref name="bsdf" id=…>` (and
+            // the like) of a shape, which names a nested object.
+            let named = match tag {
+                "texture" => c.has_attribute("name"),
+                "ref" => c
+                    .attribute("name")
+                    .is_some_and(|n| !matches!(n, "bsdf" | "emitter" | "interior" | "exterior")),
+                _ => false,
+            };
             if VALUE_TAGS.contains(&tag) || named {
                 let Some(name) = ld.attr(src, c, "name")? else {
                     return Err(src.error(c, format!("<{tag}> needs a name attribute")));
