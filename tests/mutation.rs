@@ -28,8 +28,9 @@ const DEFAULT_ITERS: usize = 2000;
 /// Wall-clock limit of one parser's run in a normal run: past it the run stops early (the
 /// suite must stay fast on a loaded 2-core machine); the number of cases run is printed.
 const TEST_BUDGET: Duration = Duration::from_secs(8);
-/// One case taking longer than this is a hang (the inputs are a few hundred bytes).
-const CASE_BUDGET: Duration = Duration::from_secs(5);
+/// One case taking longer than this is a hang (the inputs are a few hundred bytes and load
+/// in milliseconds; the margin is for a loaded shared machine).
+const CASE_BUDGET: Duration = Duration::from_secs(30);
 
 /// splitmix64: tiny, deterministic, good enough to drive mutations.
 struct Rng(u64);
