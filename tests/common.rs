@@ -254,3 +254,58 @@ pub fn same_on_one_and_two_threads<T: PartialEq + std::fmt::Debug + Send>(
     assert!(one == two, "{what}: 1 and 2 threads differ");
     one
 }
+
+/// A scene with its backend (the fast one) and generated VPLs, for in-process solver tests.
+pub struct Prepared {
+    pub scene: Scene,
+    pub vis: Box<dyn manylight::visibility::Visibility>,
+    pub lights: manylight::light::LightSet,
+}
+
+impl Prepared {
+    pub fn new(scene: Scene) -> Prepared {
+        let vis = manylight::visibility::build(fast_backend(), scene.geometry()).expect("backend");
+        let (lights, _) = manylight::light::generate(&scene, vis.as_ref());
+        Prepared { scene, vis, lights }
+    }
+
+    /// The bundled Cornell box at `size`² with about `vpls` VPLs.
+    pub fn cornell(size: usize, vpls: usize) -> Prepared {
+        let ov = manylight::scene::Overrides {
+            width: Some(size),
+            height: Some(size),
+            vpls: Some(vpls),
+            ..Default::default()
+        };
+        let path = repo().join("scenes/cornell_mcguire/scene.toml");
+        Prepared::new(Scene::load(&path, &ov).expect("scene"))
+    }
+
+    /// Gather points at `spp` samples per pixel (seed 1).
+    pub fn gather(&self, spp: usize) -> manylight::gather::GatherBuffer {
+        manylight::gather::trace(&self.scene, self.vis.as_ref(), spp, 1)
+    }
+
+    /// `settings`' image over gather points `g`.
+    pub fn solve(
+        &self,
+        g: &manylight::gather::GatherBuffer,
+        settings: &dyn manylight::solver::Settings,
+    ) -> manylight::film::Film {
+        let pb = indicatif::ProgressBar::hidden();
+        manylight::render::solve(
+            &self.scene,
+            g,
+            &self.lights,
+            self.vis.as_ref(),
+            settings,
+            &pb,
+        )
+        .0
+    }
+
+    /// The exact sum (brute force) over gather points `g`.
+    pub fn exact(&self, g: &manylight::gather::GatherBuffer) -> manylight::film::Film {
+        self.solve(g, &manylight::solver::brute::BruteForce::default())
+    }
+}

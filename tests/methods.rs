@@ -8,13 +8,11 @@ use clap::{Arg, Command};
 use indicatif::ProgressBar;
 use manylight::film::Film;
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::solver::brute::BruteForce;
 use manylight::solver::method::{self, args};
 use manylight::solver::{
     Apply, Flags, Frame, Knob, Method, MethodParser, Settings, Solver, SolverStats, Table, METHODS,
 };
-use manylight::visibility;
 
 #[test]
 fn every_method_round_trips_its_settings_through_json() {
@@ -148,19 +146,11 @@ fn a_method_added_by_a_table_line_parses_renders_and_sweeps() {
         camera(glam::Vec3::new(0.0, 0.0, 0.9), glam::Vec3::ZERO, 12, 10),
         vpl(200, 1, 3),
     );
-    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let (lights, _) = manylight::light::generate(&scene, vis.as_ref());
-    let g = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
+    let p = Prepared::new(scene);
+    let g = p.gather(1);
     let pb = ProgressBar::hidden();
-    let (brute, _, _) = solve(
-        &scene,
-        &g,
-        &lights,
-        vis.as_ref(),
-        &BruteForce::default(),
-        &pb,
-    );
-    let (toy, _, _) = solve(&scene, &g, &lights, vis.as_ref(), settings.as_ref(), &pb);
+    let brute = p.exact(&g);
+    let toy = p.solve(&g, settings.as_ref());
     assert!(brute.mean().length() > 0.0);
     for (a, b) in toy.pixels.iter().zip(&brute.pixels) {
         assert_eq!(*a, *b * 2.0);
@@ -170,10 +160,10 @@ fn a_method_added_by_a_table_line_parses_renders_and_sweeps() {
     let runs = manylight::sweep::plan(&[&TOY], &[]).expect("plan");
     assert_eq!(runs.len(), 2);
     let inputs = manylight::sweep::Inputs {
-        scene: &scene,
+        scene: &p.scene,
         gather: &g,
-        lights: &lights,
-        vis: vis.as_ref(),
+        lights: &p.lights,
+        vis: p.vis.as_ref(),
         settings: &[],
     };
     let out = manylight::sweep::execute(

@@ -2,41 +2,16 @@
 //! (the mean of independent renders converges to the exact sum), error falling as 1/√spp.
 
 use crate::common::*;
-use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
-use manylight::gather::{self, GatherBuffer};
-use manylight::light::{self, LightSet};
-use manylight::render::solve;
-use manylight::scene::{Overrides, Scene};
-use manylight::solver::brute::BruteForce;
+use manylight::gather::GatherBuffer;
 use manylight::solver::stochastic_lightcuts::StochasticSettings;
-use manylight::visibility::{self, Visibility};
 
-fn cornell(size: usize, vpls: usize) -> (Scene, Box<dyn Visibility>, LightSet) {
-    let ov = Overrides {
-        width: Some(size),
-        height: Some(size),
-        vpls: Some(vpls),
-        ..Default::default()
-    };
-    let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
-    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let (lights, _) = light::generate(&scene, vis.as_ref());
-    (scene, vis, lights)
-}
-
-fn render(
-    scene: &Scene,
-    vis: &dyn Visibility,
-    g: &GatherBuffer,
-    lights: &LightSet,
-    sample_seed: u64,
-) -> Film {
+fn render(p: &Prepared, g: &GatherBuffer, sample_seed: u64) -> Film {
     let s = StochasticSettings {
         sample_seed,
         ..Default::default()
     };
-    let (f, _, _) = solve(scene, g, lights, vis, &s, &ProgressBar::hidden());
+    let f = p.solve(g, &s);
     assert_eq!(f.count_nonfinite(), 0);
     assert!(f.pixels.iter().all(|p| p.min_element() >= 0.0), "negative");
     f
@@ -47,20 +22,10 @@ fn render(
 /// the per-pixel error about 4× (as unbiased estimates must; a biased one would stall).
 #[test]
 fn mean_of_independent_renders_is_brute_force() {
-    let (scene, vis, lights) = cornell(24, 1500);
-    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-    let pb = ProgressBar::hidden();
-    let (exact, _, _) = solve(
-        &scene,
-        &g,
-        &lights,
-        vis.as_ref(),
-        &BruteForce::default(),
-        &pb,
-    );
-    let renders: Vec<Film> = (0..16)
-        .map(|s| render(&scene, vis.as_ref(), &g, &lights, s))
-        .collect();
+    let p = Prepared::cornell(24, 1500);
+    let g = p.gather(1);
+    let exact = p.exact(&g);
+    let renders: Vec<Film> = (0..16).map(|s| render(&p, &g, s)).collect();
     let want = exact.mean();
     for c in 0..3 {
         let v: Vec<f64> = renders.iter().map(|f| f.mean()[c]).collect();
@@ -96,22 +61,15 @@ fn mean_of_independent_renders_is_brute_force() {
 /// more samples per pixel halves the mean relative error.
 #[test]
 fn error_falls_as_one_over_root_spp() {
-    let (scene, vis, lights) = cornell(24, 1500);
-    let pb = ProgressBar::hidden();
+    let p = Prepared::cornell(24, 1500);
     let errors: Vec<f64> = [1, 4, 16]
         .iter()
         .map(|&spp| {
-            let g = gather::trace(&scene, vis.as_ref(), spp, 1);
-            let (exact, _, _) = solve(
-                &scene,
-                &g,
-                &lights,
-                vis.as_ref(),
-                &BruteForce::default(),
-                &pb,
-            );
-            let f = render(&scene, vis.as_ref(), &g, &lights, 0);
-            metrics::diff(&f, &exact).expect("size").mean_rel_error
+            let g = p.gather(spp);
+            let f = render(&p, &g, 0);
+            metrics::diff(&f, &p.exact(&g))
+                .expect("size")
+                .mean_rel_error
         })
         .collect();
     eprintln!("mean relative error at 1, 4, 16 spp: {errors:?}");

@@ -2,52 +2,23 @@
 //! on the same VPLs is the target, within the pilot's confidence interval and a margin.
 
 use crate::common::*;
-use indicatif::ProgressBar;
 use manylight::film::metrics;
-use manylight::gather;
-use manylight::light;
-use manylight::render::solve;
-use manylight::scene::{Overrides, Scene};
-use manylight::solver::brute::BruteForce;
 use manylight::solver::METHODS;
-use manylight::visibility;
 
 #[test]
 fn the_chosen_knob_meets_the_target_for_every_method() {
-    let ov = Overrides {
-        width: Some(48),
-        height: Some(48),
-        vpls: Some(1500),
-        ..Default::default()
-    };
-    let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
-    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let (lights, _) = light::generate(&scene, vis.as_ref());
-    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-    let pb = ProgressBar::hidden();
-    let (exact, _, _) = solve(
-        &scene,
-        &g,
-        &lights,
-        vis.as_ref(),
-        &BruteForce::default(),
-        &pb,
-    );
+    let p = Prepared::cornell(48, 1500);
+    let g = p.gather(1);
+    let exact = p.exact(&g);
+    let (scene, vis, lights) = (&p.scene, p.vis.as_ref(), &p.lights);
     let target = 0.02;
     for m in METHODS {
         let base = (m.defaults)();
         let spot = base.default_spot();
-        let (chosen, report) = manylight::target::choose(
-            &scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            base.as_ref(),
-            spot,
-            target,
-        )
-        .expect("pilot");
-        let (f, _, _) = solve(&scene, &g, &lights, vis.as_ref(), chosen.as_ref(), &pb);
+        let (chosen, report) =
+            manylight::target::choose(scene, &g, lights, vis, base.as_ref(), spot, target)
+                .expect("pilot");
+        let f = p.solve(&g, chosen.as_ref());
         let achieved = metrics::diff(&f, &exact).expect("size").mean_rel_error;
         eprintln!(
             "{m}: {:?} = {:?}, estimate {:.4} [{:.4}, {:.4}], achieved {achieved:.4}",
