@@ -19,6 +19,14 @@
 //! isotropic phase function `1/(4π)` as its "BSDF" ([`GatherPoint::volume`]). Scenes
 //! without a medium take none of these steps.
 //!
+//! Specular surfaces ([`crate::scene::specular`]): a camera ray that hits a mirror or
+//! glass follows the chain of reflections and refractions to the first non-specular
+//! surface, which gets the gather point, its BSDF scaled by the chain's Fresnel throughput.
+//! The first [`SPECULAR_SPLITS`] glass interfaces take both branches (two gather points);
+//! later ones choose one with its Fresnel probability from the keyed stream
+//! `(seed, SPECULAR, pixel·spp + sample)`, drawn only there. Emission and environment seen
+//! along the chain are weighted alike.
+//!
 //! Motion blur (only when the scene moves, [`Scene::has_motion`]): sample `k` of a pixel
 //! gets the shutter fraction `(π(k) + ξ_k)/K`, stratified over the pixel's `K` samples
 //! through a random permutation `π` (so time strata are not tied to the pixel-jitter
@@ -27,6 +35,7 @@
 //! pixel as in Cook, Porter & Carpenter, "Distributed Ray Tracing", SIGGRAPH 1984.)
 
 use crate::math::{domain, keyed_rng, Rgb, Rng};
+use crate::scene::specular::Transport;
 use crate::scene::{Bsdf, Medium, Scene};
 use crate::visibility::{Ray, Visibility};
 use glam::Vec3;
@@ -159,20 +168,23 @@ pub fn trace(scene: &Scene, vis: &dyn Visibility, spp: usize, seed: u64) -> Gath
                         Some(&t) => ray.at_time(t),
                         None => ray,
                     };
-                    match &scene.medium {
-                        None => {
-                            if let Some(g) = shade_primary(scene, vis, &ray, weight, &mut le) {
-                                pts.push(g);
-                            }
-                        }
-                        Some(m) => {
-                            let index = pixel * spp as u64 + k as u64;
-                            let mut mrng = keyed_rng(seed, domain::MEDIUM_CAMERA, index);
-                            trace_in_medium(
-                                scene, vis, m, &ray, weight, &mut le, &mut mrng, &mut pts,
-                            );
-                        }
-                    }
+                    let index = pixel * spp as u64 + k as u64;
+                    let mut mrng = scene
+                        .medium
+                        .as_ref()
+                        .map(|m| (m, keyed_rng(seed, domain::MEDIUM_CAMERA, index)));
+                    let mut srng = keyed_rng(seed, domain::SPECULAR, index);
+                    trace_camera_ray(
+                        scene,
+                        vis,
+                        &ray,
+                        weight,
+                        &mut le,
+                        mrng.as_mut().map(|(m, r)| (*m, r)),
+                        &mut srng,
+                        SPECULAR_SPLITS,
+                        &mut pts,
+                    );
                 }
                 counts.push((pts.len() - before) as u32);
                 emitted.push(le * weight);
@@ -216,99 +228,176 @@ pub fn stratified_times(seed: u64, pixel: u64, spp: usize, out: &mut Vec<f32>) {
     }
 }
 
+/// The gather point at a camera ray's first non-specular hit, following a specular chain
+/// by choosing one branch at random (from `rng`) where a dielectric has two: for callers
+/// that need one point per ray. `None`: the ray escaped (adding the environment to `le`),
+/// ended in a chain or hit a degenerate triangle.
 pub(crate) fn shade_primary(
     scene: &Scene,
     vis: &dyn Visibility,
     ray: &Ray,
     weight: f32,
     le: &mut Rgb,
+    rng: &mut Rng,
 ) -> Option<GatherPoint> {
-    shade_hit(scene, ray, vis.intersect(ray), weight, le)
+    let mut pts = Vec::new();
+    trace_camera_ray(scene, vis, ray, weight, le, None, rng, 0, &mut pts);
+    pts.pop()
 }
 
-/// One camera ray through the scene's medium (see the module docs): the surface point
-/// (or emission, environment) attenuated by the ray's transmittance, then the ray's
-/// volume gather points.
+/// Dielectric interfaces at which a camera path takes both branches (reflected and
+/// refracted, each weighted by its Fresnel term); past them, one branch is chosen with
+/// its Fresnel probability. Two splits see both faces of a pane of glass.
+pub const SPECULAR_SPLITS: u32 = 2;
+
+/// One ray of a camera path: its throughput so far, specular bounces and splits left.
+struct Branch {
+    ray: Ray,
+    throughput: Rgb,
+    depth: u32,
+    splits: u32,
+}
+
+/// Traces one camera ray into `pts` (see the module docs): emission and environment seen
+/// along it into `le`, specular chains followed to the first non-specular surface
+/// ([`crate::scene::specular`]), where the gather point is made with the chain's
+/// throughput folded into its BSDF. With a medium, each segment of the path is attenuated
+/// and gets its volume gather points (drawn from `medium`'s stream); `spec` draws the
+/// branch choices, only where a chain needs one.
 #[allow(clippy::too_many_arguments)]
-fn trace_in_medium(
+fn trace_camera_ray(
     scene: &Scene,
     vis: &dyn Visibility,
-    m: &Medium,
     ray: &Ray,
     weight: f32,
     le: &mut Rgb,
-    rng: &mut Rng,
+    mut medium: Option<(&Medium, &mut Rng)>,
+    spec: &mut Rng,
+    splits: u32,
     pts: &mut Vec<GatherPoint>,
 ) {
-    let hit = vis.intersect(ray);
-    let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
-    let dir_len = ray.dir.length();
-    // The ray's part inside the medium, as a length.
-    let (t0, len) = match m.clip(ray.origin, ray.dir, ray.tnear, t_hit) {
-        Some((t0, t1)) => (t0, (t1 - t0).max(0.0) * dir_len),
-        None => (0.0, 0.0),
-    };
-    let tau = m.sigma_t * len;
-    let tr = if tau > 0.0 { (-tau).exp() } else { 1.0 };
-    let mut seen = Rgb::ZERO;
-    if let Some(g) = shade_hit(scene, ray, hit, weight * tr, &mut seen) {
-        if g.weight > 0.0 {
+    let eps = scene.ray_epsilon();
+    let mut current = Some(Branch {
+        ray: *ray,
+        throughput: Rgb::ONE,
+        depth: 0,
+        splits,
+    });
+    let mut pending: Vec<Branch> = Vec::new();
+    while let Some(b) = current.take().or_else(|| pending.pop()) {
+        let ray = &b.ray;
+        let hit = vis.intersect(ray);
+        // The segment's transmittance through the medium, and its extent in it.
+        let mut tr = 1.0;
+        let mut segment = None;
+        if let Some((m, _)) = &medium {
+            let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
+            let dir_len = ray.dir.length();
+            let (t0, len) = match m.clip(ray.origin, ray.dir, ray.tnear, t_hit) {
+                Some((t0, t1)) => (t0, (t1 - t0).max(0.0) * dir_len),
+                None => (0.0, 0.0),
+            };
+            let tau = m.sigma_t * len;
+            if tau > 0.0 {
+                tr = (-tau).exp();
+            }
+            segment = Some((t0, len, tau, dir_len));
+        }
+        let seen = b.throughput * tr;
+        match hit {
+            None => {
+                // An escaping ray sees the environment.
+                if let Some(env) = &scene.environment {
+                    *le += env.eval(ray.dir.normalize()) * seen;
+                }
+            }
+            Some(hit) => {
+                if let Some(s) = scene.surface_at(&hit, ray.time) {
+                    let wo = -ray.dir.normalize();
+                    let front = s.ng.dot(wo) > 0.0;
+                    let e = scene.emitter_of[hit.prim as usize];
+                    if front && e != u32::MAX {
+                        *le += scene.emitted(&scene.emitters[e as usize], hit.u, hit.v) * seen;
+                    }
+                    match s.specular {
+                        Some(sp) if b.depth < crate::scene::specular::MAX_DEPTH => {
+                            let split = b.splits > 0 && sp.branches();
+                            let choose = (!split && sp.branches()).then(|| spec.next_f32());
+                            let lobes = sp.scatter(-wo, s.ns, s.ng, choose, Transport::Radiance);
+                            for lobe in lobes.into_iter().flatten() {
+                                let side = if lobe.dir.dot(s.ng) > 0.0 {
+                                    s.ng
+                                } else {
+                                    -s.ng
+                                };
+                                pending.push(Branch {
+                                    ray: Ray {
+                                        origin: s.position + side * eps,
+                                        tnear: 0.0,
+                                        dir: lobe.dir,
+                                        tfar: f32::INFINITY,
+                                        time: ray.time,
+                                    },
+                                    throughput: seen * lobe.weight,
+                                    depth: b.depth + 1,
+                                    splits: b.splits - u32::from(split),
+                                });
+                            }
+                        }
+                        // A chain too long ends dark.
+                        Some(_) => {}
+                        None => {
+                            let side = if front { 1.0 } else { -1.0 };
+                            let mut bsdf = s.bsdf;
+                            if b.throughput != Rgb::ONE {
+                                bsdf.kd *= b.throughput;
+                                bsdf.ks *= b.throughput;
+                            }
+                            let g = GatherPoint {
+                                position: s.position,
+                                normal: s.ns * side,
+                                ng: s.ng * side,
+                                wo,
+                                bsdf,
+                                weight: weight * tr,
+                                time: ray.time,
+                            };
+                            if g.weight > 0.0 {
+                                pts.push(g);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // The segment's volume gather points.
+        let (Some((m, rng)), Some((t0, len, tau, dir_len))) = (medium.as_mut(), segment) else {
+            continue;
+        };
+        if m.sigma_s <= 0.0 || tau <= 0.0 {
+            continue;
+        }
+        // 1 − T without cancellation for thin media.
+        let absorbed = -(-tau).exp_m1();
+        let k = m.samples.max(1);
+        let w = weight * m.sigma_s * absorbed / (m.sigma_t * k as f32);
+        let wo = -ray.dir / dir_len;
+        let start = ray.at(t0);
+        let mut phase = GatherPoint::PHASE;
+        if b.throughput != Rgb::ONE {
+            phase.kd *= b.throughput;
+        }
+        for j in 0..k {
+            let u = (j as f32 + rng.next_f32()) / k as f32;
+            let s = -(-u * absorbed).ln_1p() / m.sigma_t;
+            if !(s.is_finite() && s <= len) {
+                continue;
+            }
+            let mut g = GatherPoint::volume(start - wo * s, wo, w, ray.time);
+            g.bsdf = phase;
             pts.push(g);
         }
     }
-    *le += seen * tr;
-    if m.sigma_s <= 0.0 || tau <= 0.0 {
-        return;
-    }
-    // 1 − T without cancellation for thin media.
-    let absorbed = -(-tau).exp_m1();
-    let k = m.samples.max(1);
-    let w = weight * m.sigma_s * absorbed / (m.sigma_t * k as f32);
-    let wo = -ray.dir / dir_len;
-    let start = ray.at(t0);
-    for j in 0..k {
-        let u = (j as f32 + rng.next_f32()) / k as f32;
-        let s = -(-u * absorbed).ln_1p() / m.sigma_t;
-        if !(s.is_finite() && s <= len) {
-            continue;
-        }
-        pts.push(GatherPoint::volume(start - wo * s, wo, w, ray.time));
-    }
-}
-
-/// The gather point at a camera ray's closest hit (`None`: it escaped, adding the
-/// environment to `le`, or hit a degenerate triangle).
-fn shade_hit(
-    scene: &Scene,
-    ray: &Ray,
-    hit: Option<crate::visibility::Hit>,
-    weight: f32,
-    le: &mut Rgb,
-) -> Option<GatherPoint> {
-    let Some(hit) = hit else {
-        // An escaping ray sees the environment.
-        if let Some(env) = &scene.environment {
-            *le += env.eval(ray.dir.normalize());
-        }
-        return None;
-    };
-    let s = scene.surface_at(&hit, ray.time)?;
-    let wo = -ray.dir.normalize();
-    let front = s.ng.dot(wo) > 0.0;
-    let e = scene.emitter_of[hit.prim as usize];
-    if front && e != u32::MAX {
-        *le += scene.emitted(&scene.emitters[e as usize], hit.u, hit.v);
-    }
-    let side = if front { 1.0 } else { -1.0 };
-    Some(GatherPoint {
-        position: s.position,
-        normal: s.ns * side,
-        ng: s.ng * side,
-        wo,
-        bsdf: s.bsdf,
-        weight,
-        time: ray.time,
-    })
 }
 
 impl GatherBuffer {

@@ -11,6 +11,10 @@
 //! environment through the scene's disc `πR²`). Emitters hit by later vertices are not
 //! counted (next-event estimation only), so nothing is counted twice. Unclamped.
 //! One shadow ray per vertex, traced singly: this is a reference tool, not a solver.
+//! Specular surfaces: paths pass through them, choosing one branch by its Fresnel
+//! probability, with no next-event estimation at them; as with VPLs, light focused by
+//! glass or mirrors onto a surface (a caustic) is not counted, since shadow rays are
+//! blocked by glass and emitters hit by later vertices are not counted.
 //! Motion blur: each path has one uniform shutter time, shared by all its rays; emitters
 //! are sampled where they are at shutter open (moving emitters are not handled).
 
@@ -21,6 +25,7 @@ use crate::light::{DirectionalVpl, OmniVpl, OrientedVpl};
 use crate::math::{
     cosine_hemisphere, keyed_rng, luminance, uniform_triangle, Basis, Distribution1D, Rgb,
 };
+use crate::scene::specular::Transport;
 use crate::scene::{Bsdf, Scene};
 use crate::visibility::{Ray, Visibility};
 use glam::DVec3;
@@ -176,19 +181,52 @@ fn trace_path(
             }
             beta /= q;
         }
-        let ray = Ray {
+        let mut ray = Ray {
             origin: gp.position + gp.ng * eps,
             tnear: 0.0,
             dir: wi,
             tfar: f32::INFINITY,
             time: gp.time,
         };
-        let Some(hit) = vis.intersect(&ray) else {
+        // Through specular surfaces (one branch by its Fresnel probability), as the VPL
+        // light paths pass through them.
+        let mut depth = 0;
+        let s = loop {
+            let Some(hit) = vis.intersect(&ray) else {
+                break None;
+            };
+            let s = scene.surface_at(&hit, gp.time);
+            let Some(sp) = s.as_ref().and_then(|s| s.specular) else {
+                break s;
+            };
+            let Some(s) = s else { break None };
+            depth += 1;
+            if depth > crate::scene::specular::MAX_DEPTH {
+                break None;
+            }
+            let choose = sp.branches().then(|| rng.next_f32());
+            let lobes = sp.scatter(ray.dir, s.ns, s.ng, choose, Transport::Radiance);
+            let Some(lobe) = lobes.into_iter().flatten().next() else {
+                break None;
+            };
+            beta *= lobe.weight;
+            let side = if lobe.dir.dot(s.ng) > 0.0 {
+                s.ng
+            } else {
+                -s.ng
+            };
+            ray = Ray {
+                origin: s.position + side * eps,
+                tnear: 0.0,
+                dir: lobe.dir,
+                tfar: f32::INFINITY,
+                time: gp.time,
+            };
+        };
+        let Some(s) = s else {
             break;
         };
-        let Some(s) = scene.surface_at(&hit, gp.time) else {
-            break;
-        };
+        let wi = ray.dir;
         let wo = -wi;
         let side = if s.ng.dot(wo) > 0.0 { 1.0 } else { -1.0 };
         gp = GatherPoint {
@@ -238,7 +276,9 @@ pub fn path_trace(
                         }
                         let mut le = Rgb::ZERO;
                         let mut c = Rgb::ZERO;
-                        if let Some(gp) = gather::shade_primary(scene, vis, &ray, 1.0, &mut le) {
+                        if let Some(gp) =
+                            gather::shade_primary(scene, vis, &ray, 1.0, &mut le, &mut rng)
+                        {
                             c = trace_path(scene, vis, &ls, gp, &mut rng);
                         }
                         sum += (le + c).as_dvec3();

@@ -25,6 +25,7 @@ mod properties;
 mod provenance;
 mod reconstruct;
 mod solvers;
+mod specular;
 mod stochastic;
 mod sweep;
 mod target;

@@ -239,8 +239,10 @@ fn materials_map_onto_lambert_and_phong_with_warnings() {
              MakeNamedMaterial \"coat\" \"string type\" \"coateddiffuse\" \"rgb reflectance\" [0.5 0.5 0.5]\n\
              MakeNamedMaterial \"glass\" \"string type\" \"dielectric\"\n\
              MakeNamedMaterial \"hair\" \"string type\" \"hair\"\n\
+             MakeNamedMaterial \"mirror\" \"string type\" \"conductor\" \"rgb reflectance\" [0.9 0.8 0.7]\n\
+             MakeNamedMaterial \"pane\" \"string type\" \"thindielectric\" \"float eta\" 1.33\n\
              NamedMaterial \"al\"\n{TRI}NamedMaterial \"coat\"\n{TRI}NamedMaterial \"glass\"\n{TRI}\
-             NamedMaterial \"hair\"\n{TRI}"
+             NamedMaterial \"hair\"\n{TRI}NamedMaterial \"mirror\"\n{TRI}NamedMaterial \"pane\"\n{TRI}"
         ),
     );
     let m = |t: usize| &s.materials[s.shading[t].material as usize];
@@ -255,9 +257,36 @@ fn materials_map_onto_lambert_and_phong_with_warnings() {
     // roughness 0.01 remapped: α = 0.1, Blinn exponent 198, Phong about a quarter.
     assert!((m(0).ns - 49.5).abs() < 0.1, "{}", m(0).ns);
     assert!((m(1).ks.x - 0.04).abs() < 1e-6 && (m(1).kd.x - 0.48).abs() < 1e-6);
-    assert_eq!((m(2).kd, m(2).ks.x), (Vec3::ZERO, 0.04));
+    // Smooth dielectrics and conductors are specular surfaces paths pass through.
+    use manylight::scene::Specular;
+    assert_eq!((m(2).kd, m(2).ks), (Vec3::ZERO, Vec3::ZERO));
+    assert_eq!(
+        m(2).specular,
+        Some(Specular::Glass {
+            eta: 1.5,
+            thin: false
+        })
+    );
     assert_eq!(m(3).kd, Vec3::splat(0.5));
-    assert!(has_warning(&s, "scene.pbrt:9: approximated: dielectric"));
+    assert_eq!(
+        m(4).specular,
+        Some(Specular::Mirror {
+            f0: Vec3::new(0.9, 0.8, 0.7)
+        })
+    );
+    assert_eq!((m(4).kd, m(4).ks), (Vec3::ZERO, Vec3::ZERO));
+    assert_eq!(
+        m(5).specular,
+        Some(Specular::Glass {
+            eta: 1.33,
+            thin: true
+        })
+    );
+    assert_eq!(m(0).specular, None);
+    assert!(has_warning(
+        &s,
+        "scene.pbrt:11: approximated: smooth conductor as a mirror"
+    ));
     assert!(has_warning(&s, "\"hair\" unsupported"));
     let summary = s.warnings.last().expect("summary");
     assert!(
@@ -289,6 +318,27 @@ fn textures_load_scale_or_fall_back_with_a_warning() {
     let m1 = &s.materials[s.shading[1].material as usize];
     assert_eq!((m1.kd_texture, m1.kd), (None, Vec3::splat(0.5)));
     assert!(has_warning(&s, "scene.pbrt:8:") && has_warning(&s, "missing.tga"));
+    // A render goes on without it, and the absent file is not among the hashed inputs.
+    let scene = dir.join("scene.pbrt");
+    let out = manylight()
+        .arg("render")
+        .arg(&scene)
+        .args(["-q", "--vpls", "100", "-o"])
+        .arg(dir.join("out.exr"))
+        .arg("--stats")
+        .arg(dir.join("out.json"))
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stats = std::fs::read_to_string(dir.join("out.json")).expect("stats");
+    assert!(
+        stats.contains("white.png") && !stats.contains("missing.tga"),
+        "{stats}"
+    );
 }
 
 #[test]

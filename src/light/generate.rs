@@ -25,6 +25,10 @@
 //!   (survival `q = min(1, max ρ)`, `Φ ← Φ·ρ/q`). Deliberate deviation: light paths
 //!   reflect through the diffuse lobe only; glossy (`Ks`) interreflection is not carried
 //!   by VPLs, as in the Lightcuts paper's indirect VPLs.
+//! * A perfectly specular surface ([`crate::scene::specular`]) deposits nothing and
+//!   counts no bounce: the path reflects or refracts (one branch, chosen by its Fresnel
+//!   probability from the path's stream), `Φ ← Φ·F/p`, for at most `MAX_DEPTH` specular
+//!   bounces, so light through glass and off mirrors arrives as VPLs beyond them.
 //! * In a medium ([`crate::scene::medium`]; Raab et al. 2006) each flight samples a
 //!   free-flight distance with density `σt·e^{−σt·s}` inside the medium (stream
 //!   `(seed, MEDIUM_LIGHT, i)`, so a path that never scatters draws the same
@@ -43,6 +47,7 @@ use crate::math::{
     cosine_hemisphere, domain, keyed_rng, luminance, uniform_sphere, uniform_triangle, Basis,
     Distribution1D,
 };
+use crate::scene::specular::Transport;
 use crate::scene::{Scene, VplDistribution};
 use crate::visibility::{Ray, Visibility};
 use rayon::prelude::*;
@@ -482,7 +487,11 @@ impl PathTracer<'_> {
         let mut mrng = scene
             .medium
             .map(|_| keyed_rng(scene.vpl.seed, domain::MEDIUM_LIGHT, i));
-        for bounce in 1..=max_bounces {
+        // Specular bounces taken so far: they deposit nothing and count no bounce.
+        let mut specular = 0;
+        let mut bounce = 0;
+        while bounce < max_bounces {
+            bounce += 1;
             let hit = self.vis.intersect(&ray);
             if let (Some(m), Some(mr)) = (&scene.medium, mrng.as_mut()) {
                 let t_hit = hit.map_or(f32::INFINITY, |h| h.t);
@@ -517,6 +526,27 @@ impl PathTracer<'_> {
                 break;
             };
             let Some(s) = scene.surface(&hit) else { break };
+            if let Some(sp) = s.specular {
+                // Through a specular surface: one branch by its Fresnel probability.
+                specular += 1;
+                if specular > crate::scene::specular::MAX_DEPTH {
+                    break;
+                }
+                let choose = sp.branches().then(|| rng.next_f32());
+                let lobes = sp.scatter(ray.dir, s.ns, s.ng, choose, Transport::Flux);
+                let Some(lobe) = lobes.into_iter().flatten().next() else {
+                    break;
+                };
+                flux *= lobe.weight;
+                let side = if lobe.dir.dot(s.ng) > 0.0 {
+                    s.ng
+                } else {
+                    -s.ng
+                };
+                ray = offset_ray(s.position, side, lobe.dir, eps);
+                bounce -= 1;
+                continue;
+            }
             // Face the side the light arrives from (two-sided BSDFs).
             let side = if s.ng.dot(ray.dir) > 0.0 { -1.0 } else { 1.0 };
             let (ng, ns) = (s.ng * side, s.ns * side);

@@ -38,7 +38,7 @@ pub fn probes(scene: &Scene, vis: &dyn Visibility, n: usize, seed: u64) -> Vec<S
             let [u, v] = rng.next2();
             let ray = cam.ray(u * cam.width as f32, v * cam.height as f32);
             let mut le = crate::math::Rgb::ZERO;
-            crate::gather::shade_primary(scene, vis, &ray, 1.0, &mut le).map(|gp| {
+            crate::gather::shade_primary(scene, vis, &ray, 1.0, &mut le, &mut rng).map(|gp| {
                 ShadeCtx::new(gp, eps, scene.vpl.clamp).with_medium(scene.medium.as_ref())
             })
         })

@@ -42,6 +42,8 @@ pub mod domain {
     pub const MOTION_TIME: u64 = 16;
     /// Stochastic Lightcuts' light choices.
     pub const STOCHASTIC_LIGHTCUTS: u64 = 23;
+    /// Branch choices of camera paths at specular surfaces.
+    pub const SPECULAR: u64 = 24;
 }
 
 /// A small fast generator for one keyed stream.

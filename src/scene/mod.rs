@@ -16,6 +16,7 @@ pub mod obj;
 pub mod pbrt;
 pub mod ply;
 pub mod sky;
+pub mod specular;
 
 pub use camera::Camera;
 use environment::Environment;
@@ -23,6 +24,7 @@ pub use material::{Bsdf, Material, Texture};
 pub use medium::Medium;
 pub use motion::SceneMotion;
 pub use obj::TriShading;
+pub use specular::Specular;
 
 use crate::error::{line_of, Error, Result};
 use crate::math::{Aabb, Rgb};
@@ -236,6 +238,8 @@ pub struct SurfacePoint {
     /// Unit shading normal on the same side as `ng`.
     pub ns: Vec3,
     pub bsdf: Bsdf,
+    /// The material's specular part, if it is perfectly specular.
+    pub specular: Option<Specular>,
     pub triangle: u32,
 }
 
@@ -1137,6 +1141,12 @@ impl Scene {
         ]
     }
 
+    /// Whether any material is perfectly specular (paths then follow specular chains;
+    /// scenes without draw nothing for them).
+    pub fn has_specular(&self) -> bool {
+        self.materials.iter().any(|m| m.specular.is_some())
+    }
+
     /// Whether the scene has a time dimension (a shutter and something moving).
     #[inline]
     pub fn has_motion(&self) -> bool {
@@ -1223,6 +1233,7 @@ impl Scene {
                 ks: m.ks,
                 ns: m.ns,
             },
+            specular: m.specular,
             triangle: hit.prim,
         })
     }

@@ -348,6 +348,7 @@ impl MeshData {
             ns,
             ke,
             ke_texture,
+            specular: None,
         })
     }
 
@@ -356,7 +357,6 @@ impl MeshData {
         if let Some(&id) = self.texture_ids.get(path) {
             return Ok(id);
         }
-        self.files.push(path.to_path_buf());
         let name = path
             .file_name()
             .unwrap_or(path.as_os_str())
@@ -393,6 +393,8 @@ impl MeshData {
             height: h as usize,
             texels,
         });
+        // Only files read are inputs (a missing texture is a warning, not an input).
+        self.files.push(path.to_path_buf());
         let id = (self.textures.len() - 1) as u32;
         self.texture_ids.insert(path.to_path_buf(), id);
         Ok(id)

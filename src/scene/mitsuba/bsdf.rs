@@ -7,8 +7,8 @@
 //! |---|---|
 //! | `diffuse` | `diffuse`, `reflectance` (spectrum or texture) |
 //! | `plastic`, `roughplastic` | `coateddiffuse`: `diffuse_reflectance`, `eta = int_ior/ext_ior`, `alpha` as the roughness |
-//! | `conductor`, `roughconductor` | `conductor`: `material` (Au, Ag, Al, Cu, CuZn) or `eta`/`k`, else `specular_reflectance` (Mitsuba 3's `none`: a perfect mirror) |
-//! | `dielectric`, `roughdielectric`, `thindielectric` | `dielectric`/`thindielectric`, `eta = int_ior/ext_ior` (reflection only) |
+//! | `conductor`, `roughconductor` | `conductor` (smooth: a mirror): `material` (Au, Ag, Al, Cu, CuZn) or `eta`/`k`, else `specular_reflectance` (Mitsuba 3's `none`: a perfect mirror) |
+//! | `dielectric`, `roughdielectric`, `thindielectric` | `dielectric`/`thindielectric` (smooth glass), `eta = int_ior/ext_ior` |
 //! | `twosided` | its (front) BSDF: the renderer's surfaces are two-sided |
 //! | `mask`, `bumpmap`, `normalmap`, `blendbsdf` | the (first) nested BSDF, warned |
 //! | `null` | no surface: the shape is not rendered |

@@ -5,8 +5,9 @@
 //! |---|---|
 //! | `diffuse` | Lambert, `reflectance` (rgb, spectrum or texture) |
 //! | `coateddiffuse` | Lambert `reflectance·(1−F0)` + Phong lobe `F0` of the coating |
-//! | `conductor`, `coatedconductor` | Phong lobe, albedo = normal-incidence Fresnel of `eta`, `k` (or `reflectance`) |
-//! | `dielectric`, `thindielectric` | Phong lobe `F0` only: transmission is dropped (the surface is opaque) |
+//! | `conductor` | smooth (`roughness` 0): a mirror ([`crate::scene::specular`]) with Schlick's Fresnel of the normal-incidence reflectance of `eta`, `k` (or `reflectance`); rough: a Phong lobe of that albedo |
+//! | `coatedconductor` | Phong lobe, albedo = normal-incidence Fresnel of `eta`, `k` (or `reflectance`) |
+//! | `dielectric`, `thindielectric` | smooth glass of index `eta` that paths reflect off and refract through; roughness is dropped |
 //! | `diffusetransmission` | Lambert `reflectance`, transmission dropped |
 //! | `interface`, `none` | no surface: the shape is not rendered |
 //! | anything else | grey Lambert (0.5) |
@@ -22,6 +23,7 @@ use super::{At, Importer};
 use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::material::{Material, Texture};
+use crate::scene::Specular;
 use std::path::Path;
 
 /// A texture as the material model can hold it: a constant or an image (index into the
@@ -236,19 +238,41 @@ impl Importer {
                 } else {
                     m.ns = self.roughness(ps, at)?;
                 }
-                self.approx(
-                    at,
-                    format!("{ty} as a Phong lobe of its normal-incidence Fresnel reflectance"),
-                );
+                if ty == "conductor" && m.ns >= MAX_PHONG {
+                    // Smooth: a mirror that paths follow (crate::scene::specular).
+                    m.specular = Some(Specular::Mirror {
+                        f0: m.ks.clamp(Rgb::ZERO, Rgb::ONE),
+                    });
+                    m.ks = Rgb::ZERO;
+                    self.approx(
+                        at,
+                        "smooth conductor as a mirror, Schlick's Fresnel of its normal-incidence reflectance",
+                    );
+                } else {
+                    self.approx(
+                        at,
+                        format!("{ty} as a Phong lobe of its normal-incidence Fresnel reflectance"),
+                    );
+                }
             }
             "dielectric" | "thindielectric" => {
+                // The index at the middle of the visible range (no dispersion).
+                let eta = self.spectrum_or(ps, "eta", Rgb::splat(1.5), at)?.y;
+                if !(eta.is_finite() && eta > 0.0) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("material {ty:?}: \"eta\" must be finite and > 0, not {eta}"),
+                    ));
+                }
+                if self.roughness(ps, at)? < MAX_PHONG {
+                    self.approx(at, format!("rough {ty} rendered smooth"));
+                }
                 m.kd = Rgb::ZERO;
-                m.ks = f0(eta_of(self)?);
-                m.ns = self.roughness(ps, at)?;
-                self.approx(
-                    at,
-                    format!("{ty}: reflection only, transmission dropped (opaque)"),
-                );
+                m.specular = Some(Specular::Glass {
+                    eta,
+                    thin: ty == "thindielectric",
+                });
             }
             other => {
                 self.approx(at, format!("material {other:?} unsupported: grey Lambert"));

@@ -433,7 +433,13 @@ fn layout(
             .map(|&(x, y)| {
                 let mut le = crate::math::Rgb::ZERO;
                 let ray = cam.ray(x as f32, y as f32);
-                gather::shade_primary(frame.scene, frame.vis, &ray, 1.0, &mut le)
+                let index = u64::from(y) * vw as u64 + u64::from(x);
+                let mut rng = crate::math::keyed_rng(
+                    frame.scene.vpl.seed,
+                    crate::math::domain::SPECULAR,
+                    u64::MAX - index,
+                );
+                gather::shade_primary(frame.scene, frame.vis, &ray, 1.0, &mut le, &mut rng)
             })
             .collect();
         let gps: Vec<GatherPoint> = hits.iter().flatten().copied().collect();
