@@ -316,8 +316,10 @@ fn trace_camera_ray(
                     let wo = -ray.dir.normalize();
                     let front = s.ng.dot(wo) > 0.0;
                     let e = scene.emitter_of[hit.prim as usize];
-                    if front && e != u32::MAX {
-                        *le += scene.emitted(&scene.emitters[e as usize], hit.u, hit.v) * seen;
+                    if let Some(em) = scene.emitters.get(e as usize) {
+                        if front || em.two_sided {
+                            *le += scene.emitted(em, hit.u, hit.v) * seen;
+                        }
                     }
                     match s.specular {
                         Some(sp) if b.depth < crate::scene::specular::MAX_DEPTH => {

@@ -99,7 +99,7 @@ fn next_event(
             let y = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
             let l = OrientedVpl {
                 position: y,
-                normal: em.normal,
+                normal: em.normal_towards(ctx.gp.position - y),
                 intensity: scene.emitted(em, b1, b2) * (em.area / p),
             };
             (ctx.oriented(&l), ctx.segment_to(y))

@@ -609,3 +609,79 @@ fn the_camera_medium_becomes_the_scene_medium() {
         "scene.pbrt:9: MediumInterface of shapes ignored"
     ));
 }
+
+/// A `twosided` area light emits `L` from both faces: the camera sees it from behind, its
+/// power doubles (so `power` sets half the radiance), and it lights the floor below and the
+/// ceiling above alike, where a one-sided light leaves the ceiling dark.
+#[test]
+fn two_sided_area_lights_emit_from_both_faces() {
+    let scene = |test: &str, two: bool, from: &str, extra: &str| {
+        let up = if from.ends_with(" 0") {
+            "0 0 1"
+        } else {
+            "0 1 0"
+        };
+        load(
+            test,
+            &format!(
+                "LookAt {from}  0 0 0  {up}\nCamera \"perspective\" \"float fov\" 60\n\
+                 Film \"rgb\" \"integer xresolution\" 16 \"integer yresolution\" 16\nWorldBegin\n\
+                 AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [2 2 2] \"bool twosided\" {two}{extra}\n\
+                 Material \"diffuse\" \"rgb reflectance\" [0 0 0]\n\
+                 Shape \"trianglemesh\" \"point3 P\" [-0.5 -0.5 0  0.5 -0.5 0  0.5 0.5 0  -0.5 0.5 0]\n\
+                 \"integer indices\" [0 1 2 0 2 3]\nAttributeEnd\n\
+                 Material \"diffuse\" \"rgb reflectance\" [0.5 0.5 0.5]\n\
+                 Shape \"trianglemesh\" \"point3 P\" [-3 -3 -1  3 -3 -1  3 3 -1  -3 3 -1]\n\
+                 \"integer indices\" [0 1 2 0 2 3]\n\
+                 Shape \"trianglemesh\" \"point3 P\" [-3 -3 1  -3 3 1  3 3 1  3 -3 1]\n\
+                 \"integer indices\" [0 1 2 0 2 3]\n"
+            ),
+        )
+    };
+    // Seen from behind (the light's winding normal is +z; the camera is below it).
+    for two in [true, false] {
+        let p = crate::common::Prepared::new(scene("pbrt_two_sided_back", two, "0 0 -0.9", ""));
+        let g = p.gather(1);
+        let centre = g.emitted[8 * 16 + 8];
+        assert_eq!(
+            centre,
+            Vec3::splat(if two { 2.0 } else { 0.0 }),
+            "two-sided {two}"
+        );
+    }
+    let s = scene("pbrt_two_sided_power", true, "5 0 0", " \"float power\" 10");
+    let l = s.materials.iter().map(|m| m.ke.x).fold(0.0, f32::max);
+    assert!(
+        (l - 10.0 / (2.0 * std::f32::consts::PI)).abs() < 1e-4,
+        "{l}"
+    );
+    assert!((s.emitters.iter().map(|e| e.power().x).sum::<f32>() - 10.0).abs() < 1e-3);
+    // Side view: the ceiling fills the upper half of the image, the floor the lower half.
+    let halves = |two: bool| {
+        let mut s = scene("pbrt_two_sided_side", two, "2.9 0 0", "");
+        s.vpl.count = 20_000;
+        s.vpl.max_bounces = 0;
+        let p = crate::common::Prepared::new(s);
+        let f = p.exact(&p.gather(1));
+        let mean = |rows: std::ops::Range<usize>| {
+            let n = rows.len() * 16;
+            rows.flat_map(|y| (0..16).map(move |x| y * 16 + x))
+                .map(|i| f.pixels[i].x as f64)
+                .sum::<f64>()
+                / n as f64
+        };
+        (mean(0..7), mean(9..16))
+    };
+    let (ceiling, floor) = halves(true);
+    let (ceiling1, dark) = halves(false);
+    assert!(
+        floor > 1e-3 && (ceiling / floor - 1.0).abs() < 0.03,
+        "{ceiling} {floor}"
+    );
+    // One-sided, it faces the ceiling (its winding normal is +z) as brightly.
+    assert!(
+        (ceiling1 / ceiling - 1.0).abs() < 0.03,
+        "{ceiling1} {ceiling}"
+    );
+    assert_eq!(dark, 0.0);
+}

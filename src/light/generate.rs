@@ -397,11 +397,18 @@ impl PathTracer<'_> {
                     }
                 };
                 let y = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
-                let intensity = scene.emitted(em, b1, b2) * (area_over_pdf / p_sel);
+                // A two-sided emitter: even paths leave its front, odd ones its back
+                // (each side with probability 1/2, drawing nothing).
+                let (normal, sides) = match (em.two_sided, i % 2) {
+                    (false, _) => (em.normal, 1.0),
+                    (true, 0) => (em.normal, 2.0),
+                    (true, _) => (-em.normal, 2.0),
+                };
+                let intensity = scene.emitted(em, b1, b2) * (area_over_pdf * sides / p_sel);
                 out.push((
                     Deposit::Surface(OrientedVpl {
                         position: y,
-                        normal: em.normal,
+                        normal,
                         intensity,
                     }),
                     true,
@@ -409,8 +416,8 @@ impl PathTracer<'_> {
                 if max_bounces == 0 {
                     return out;
                 }
-                let dir = Basis::from_normal(em.normal).to_world(cosine_hemisphere(rng.next2()));
-                (offset_ray(y, em.normal, dir, eps), intensity * PI)
+                let dir = Basis::from_normal(normal).to_world(cosine_hemisphere(rng.next2()));
+                (offset_ray(y, normal, dir, eps), intensity * PI)
             }
             Source::Point(l) => {
                 let pl = &scene.point_lights[l as usize];

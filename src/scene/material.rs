@@ -53,6 +53,8 @@ pub struct Material {
     pub ke: Rgb,
     /// `map_Ke`: emitted radiance is `ke × texture(uv)` (sRGB decoded to linear).
     pub ke_texture: Option<u32>,
+    /// The surface emits `ke` from both sides (pbrt's `twosided` area lights).
+    pub ke_two_sided: bool,
     /// A perfectly specular surface (then `kd` and `ks` are zero): paths pass through it.
     pub specular: Option<super::Specular>,
 }
@@ -67,6 +69,7 @@ impl Material {
             ns: 1.0,
             ke: Rgb::ZERO,
             ke_texture: None,
+            ke_two_sided: false,
             specular: None,
         }
     }

@@ -96,8 +96,10 @@ pub struct AreaEmitter {
     /// Radiance, or for a textured emitter (`map_Ke`) its mean over the triangle.
     pub radiance: Rgb,
     pub area: f32,
-    /// Unit winding normal.
+    /// Unit winding normal: the emitting side (both sides when `two_sided`).
     pub normal: Vec3,
+    /// Emits from both sides.
+    pub two_sided: bool,
     /// Textured emitters: index into [`Scene::emitter_tables`].
     pub table: Option<u32>,
 }
@@ -131,9 +133,27 @@ pub fn subdivide(k: usize) -> Vec<[(f32, f32); 3]> {
 }
 
 impl AreaEmitter {
-    /// Emitted power (W) per channel: `π·L·A` for a one-sided Lambertian emitter.
+    /// Emitted power (W) per channel: `π·L·A` for a one-sided Lambertian emitter, twice
+    /// that for a two-sided one.
     pub fn power(&self) -> Rgb {
-        self.radiance * (std::f32::consts::PI * self.area)
+        let sides = if self.two_sided { 2.0 } else { 1.0 };
+        self.radiance * (std::f32::consts::PI * self.area * sides)
+    }
+
+    /// Whether light leaving along `dir` (from the emitter) is emitted.
+    #[inline]
+    pub fn emits_towards(&self, dir: Vec3) -> bool {
+        self.two_sided || self.normal.dot(dir) > 0.0
+    }
+
+    /// The emitting side's normal that faces `dir` (the winding normal when one-sided).
+    #[inline]
+    pub fn normal_towards(&self, dir: Vec3) -> Vec3 {
+        if self.two_sided && self.normal.dot(dir) < 0.0 {
+            -self.normal
+        } else {
+            self.normal
+        }
     }
 }
 
@@ -1059,6 +1079,7 @@ impl Scene {
                     radiance,
                     area,
                     normal,
+                    two_sided: m.ke_two_sided,
                     table,
                 });
             }

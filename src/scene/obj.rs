@@ -348,6 +348,7 @@ impl MeshData {
             ns,
             ke,
             ke_texture,
+            ke_two_sided: false,
             specular: None,
         })
     }

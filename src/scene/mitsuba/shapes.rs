@@ -113,6 +113,7 @@ impl Loader {
                     area = Some(AreaLight {
                         radiance,
                         power: None,
+                        two_sided: false,
                     });
                 }
                 _ => self.stray(src, *o, &what),

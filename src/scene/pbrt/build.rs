@@ -468,7 +468,7 @@ impl Importer {
         self.data
             .memory
             .reserve("instanced geometry", 0, triangles.saturating_mul(100), path)?;
-        let mut emissive: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
+        let mut emissive: HashMap<(u32, [u32; 3], bool), u32> = HashMap::new();
         for s in &shapes {
             let mesh = match &s.geometry {
                 Geometry::Mesh(m) => m.clone(),
@@ -501,15 +501,18 @@ impl Importer {
                             0.5 * (b - a).cross(c - a).length()
                         })
                         .sum();
-                    l = to_luminance(l, phi / (PI * a.max(1e-30)), &s.at)?;
+                    // A two-sided light spreads its power over both sides.
+                    let sides = if area.two_sided { 2.0 } else { 1.0 };
+                    l = to_luminance(l, phi / (PI * sides * a.max(1e-30)), &s.at)?;
                     l = emission_checked("area light L", l, &s.at)?;
                 }
-                let key = (s.material, l.to_array().map(f32::to_bits));
+                let key = (s.material, l.to_array().map(f32::to_bits), area.two_sided);
                 material = match emissive.get(&key) {
                     Some(&m) => m,
                     None => {
                         let mut m = self.data.materials[s.material as usize].clone();
                         m.ke = l;
+                        m.ke_two_sided = area.two_sided;
                         m.name = format!("{} (emitting)", m.name);
                         self.data.materials.push(m);
                         let id = (self.data.materials.len() - 1) as u32;

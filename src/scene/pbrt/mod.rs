@@ -62,6 +62,7 @@ pub(crate) struct State {
 pub(crate) struct AreaLight {
     pub(crate) radiance: Rgb,
     pub(crate) power: Option<f64>,
+    pub(crate) two_sided: bool,
 }
 
 /// Where a shape's triangles come from.
@@ -446,9 +447,6 @@ impl Importer {
         let l = self.spectrum_or(ps, "L", Rgb::ONE, at)?;
         let scale = ps.float_or("scale", 1.0);
         let power = ps.float("power").filter(|&p| p > 0.0);
-        if ps.bool_or("twosided", false) {
-            self.approx(at, "two-sided area light emits from its front side only");
-        }
         if ps.string("filename").is_some() {
             self.approx(at, "area light image ignored");
         }
@@ -466,8 +464,13 @@ impl Importer {
                 ),
             ));
         }
+        let two_sided = ps.bool_or("twosided", false);
         self.report_unused(ps, at, "AreaLightSource \"diffuse\"");
-        self.state.area = Some(AreaLight { radiance, power });
+        self.state.area = Some(AreaLight {
+            radiance,
+            power,
+            two_sided,
+        });
         Ok(())
     }
 
