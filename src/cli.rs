@@ -63,11 +63,13 @@ pub enum Command {
         scene: PathBuf,
     },
     /// Compare an image against a reference: relative errors (mean, MSE, RMSE, p99, max,
-    /// fraction above 2%), SSIM of the tone-mapped luminance and mean RGB.
+    /// fraction above 2%, mean over 8×8 blocks), SSIM, ꟻLIP, mean RGB and its relative
+    /// difference. A reference k times the image's size on both axes (integer k ≥ 2) is
+    /// box-filtered k×k down to it first.
     Diff {
         /// The image to assess (EXR).
         image: PathBuf,
-        /// The reference (EXR).
+        /// The reference (EXR): the image's size, or k times it on both axes.
         reference: PathBuf,
         /// Print JSON instead of text.
         #[arg(long)]
@@ -83,6 +85,19 @@ pub enum Command {
         /// shows "error ×16").
         #[arg(long, default_value_t = 16.0)]
         error_scale: f32,
+        /// Write one PNG of three panels at the image's size: reference (box-filtered when
+        /// larger) | image | the false-colour error of --error-image.
+        #[arg(long, value_name = "FILE.png", conflicts_with = "exact")]
+        side_by_side: Option<PathBuf>,
+        /// Exposure in stops of the reference and image panels of --side-by-side (pixel
+        /// values are multiplied by 2^exposure, as by `render --exposure`).
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            allow_hyphen_values = true,
+            requires = "side_by_side"
+        )]
+        exposure: f32,
     },
 }
 

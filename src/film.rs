@@ -94,6 +94,31 @@ impl Film {
         self.pixels.iter().filter(|p| !p.is_finite()).count()
     }
 
+    /// The film box-filtered down by `k` on both axes: each output pixel is the mean of a
+    /// `k × k` block, summed in f64. `None` unless `k ≥ 1` divides both sides and the
+    /// pixel count matches the size.
+    pub fn box_downsample(&self, k: usize) -> Option<Film> {
+        if k == 0 || self.width % k != 0 || self.height % k != 0 || self.check_shape().is_err() {
+            return None;
+        }
+        let (w, h) = (self.width / k, self.height / k);
+        let inv = 1.0 / (k * k) as f64;
+        let pixels = (0..w * h)
+            .map(|i| {
+                let (x0, y0) = (i % w * k, i / w * k);
+                let sum = (y0..y0 + k)
+                    .flat_map(|y| &self.pixels[y * self.width + x0..y * self.width + x0 + k])
+                    .fold(DVec3::ZERO, |s, p| s + p.as_dvec3());
+                (sum * inv).as_vec3()
+            })
+            .collect();
+        Some(Film {
+            width: w,
+            height: h,
+            pixels,
+        })
+    }
+
     /// `Ok` if `pixels.len() == width * height`, else a description of the mismatch.
     pub fn check_shape(&self) -> Result<(), String> {
         match self.width.checked_mul(self.height) {
@@ -367,14 +392,24 @@ pub fn stage_png(
     exposure: f32,
 ) -> Result<(), FilmError> {
     check_film(path, film)?;
+    stage_rgb8_png(
+        out,
+        path,
+        film.width,
+        film.height,
+        tone_map_rgb8(film, exposure),
+    )
+}
+
+/// The 8-bit sRGB bytes [`stage_png`] writes (3 per pixel, row-major): each channel times
+/// `2^exposure`, clamped to [0, 1] (NaN becomes 0), sRGB-encoded and rounded.
+pub fn tone_map_rgb8(film: &Film, exposure: f32) -> Vec<u8> {
     let scale = exposure.exp2();
-    let bytes = film
-        .pixels
+    film.pixels
         .iter()
         .flat_map(|p| (*p * scale).to_array())
         .map(|v| quantize(linear_to_srgb(v)))
-        .collect();
-    stage_rgb8_png(out, path, film.width, film.height, bytes)
+        .collect()
 }
 
 /// [`stage_png`] as a run of its own: one output, committed at once.

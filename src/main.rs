@@ -86,14 +86,18 @@ fn main() -> ExitCode {
             json,
             error_image,
             error_scale,
+            side_by_side,
+            exposure,
             ..
-        } => app::diff::run(
-            &image,
-            &reference,
+        } => app::diff::run(&app::diff::Options {
+            image: &image,
+            reference: &reference,
             json,
-            error_image.as_deref(),
+            error_image: error_image.as_deref(),
             error_scale,
-        ),
+            side_by_side: side_by_side.as_deref(),
+            exposure,
+        }),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

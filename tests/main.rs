@@ -5,6 +5,7 @@ mod backends;
 mod bad_input;
 mod cli;
 mod common;
+mod diff;
 mod effects;
 mod environment;
 mod hard_cases;

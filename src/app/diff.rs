@@ -48,16 +48,24 @@ pub fn run_exact(image: &Path, reference: &Path) -> Result<()> {
     Ok(())
 }
 
-pub fn run(
-    a: &Path,
-    b: &Path,
-    as_json: bool,
-    error_image: Option<&Path>,
-    scale: f32,
-) -> Result<()> {
+/// The arguments of `diff` without `--exact`.
+pub struct Options<'a> {
+    pub image: &'a Path,
+    /// The image's size, or `k ≥ 2` times it on both axes (box-filtered down).
+    pub reference: &'a Path,
+    pub json: bool,
+    pub error_image: Option<&'a Path>,
+    pub error_scale: f32,
+    pub side_by_side: Option<&'a Path>,
+    /// Stops, for the tone-mapped panels of `side_by_side`.
+    pub exposure: f32,
+}
+
+pub fn run(o: &Options<'_>) -> Result<()> {
+    let (a, b, scale) = (o.image, o.reference, o.error_scale);
     let mut files = Outputs::new();
     files.inputs([a, b])?;
-    if let Some(p) = error_image {
+    for p in [o.error_image, o.side_by_side].into_iter().flatten() {
         files.declare(p, Kind::Png)?;
     }
     if !(scale.is_finite() && scale > 0.0) {
@@ -65,14 +73,22 @@ pub fn run(
             "--error-scale must be finite and > 0, got {scale}"
         )));
     }
+    if !o.exposure.is_finite() {
+        return Err(Error::Usage(format!(
+            "--exposure must be finite, got {}",
+            o.exposure
+        )));
+    }
     // Relative errors, their sorted copy for percentiles, the SSIM luminance planes and
-    // ꟻLIP's working images (one evaluation per thread).
+    // ꟻLIP's working images (one evaluation per thread); the box-filtered reference; the
+    // side-by-side picture's errors, panels and rows.
     let flip_bytes = if film::flip::AVAILABLE {
         film::flip::WORKING_BYTES_PER_PIXEL * rayon::current_num_threads() as u64
     } else {
         0
     };
-    check_images(a, b, 32 + flip_bytes)?;
+    let side_bytes = if o.side_by_side.is_some() { 8 + 18 } else { 0 };
+    check_images(a, b, 32 + 12 + side_bytes + flip_bytes)?;
     let fa = film::read_exr(a)?;
     let fb = film::read_exr(b)?;
     for (path, f) in [(a, &fa), (b, &fb)] {
@@ -85,13 +101,27 @@ pub fn run(
             ));
         }
     }
-    let m = metrics::diff(&fa, &fb)
+    let full = (fb.width, fb.height);
+    let (m, fb) = metrics::diff_downsampling(&fa, fb)
         .map_err(|e| Error::Usage(format!("{} vs {}: {e}", a.display(), b.display())))?;
-    if let Some(p) = error_image {
-        metrics::stage_error_png(&mut files, p, &fa, &fb, scale)?;
-        files.commit()?;
+    if let Some(k) = m.reference_downsampled {
+        eprintln!(
+            "manylight: note: reference {} {}x{} box-filtered {k}x{k} to {}x{}",
+            b.display(),
+            full.0,
+            full.1,
+            fb.width,
+            fb.height
+        );
     }
-    if as_json {
+    if let Some(p) = o.error_image {
+        metrics::stage_error_png(&mut files, p, &fa, &fb, scale)?;
+    }
+    if let Some(p) = o.side_by_side {
+        metrics::stage_side_by_side_png(&mut files, p, &fa, &fb, o.exposure, scale)?;
+    }
+    files.commit()?;
+    if o.json {
         outln!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
     } else {
         out!("{}", m.to_text());

@@ -25,7 +25,24 @@
 //!   Eurographics 2021) of the linear images over the exposures the reference needs. Both in
 //!   [0, 1], 0 for identical images; `None` (JSON `null`) in a build without the `flip`
 //!   feature. Definitions and deviations in [`super::flip`].
-//! - `mean_rgb_a`, `mean_rgb_b`: mean colour of each image over its own finite pixels.
+//! - `mean_rgb_a`, `mean_rgb_b`: mean colour of each image over its own finite pixels;
+//!   `mean_rgb_rel_diff = (mean_rgb_a − mean_rgb_b) / mean_rgb_b` per channel (0 for a
+//!   channel whose reference mean is 0), a fraction (the text report prints percent). It
+//!   shows a bias in overall brightness or colour that noise metrics average away.
+//! - `block8_mean_rel_error`: the image is cut into blocks of 8×8 pixels (from the top-left
+//!   corner; the partial blocks at the right and bottom edges count as blocks). With
+//!   `t(p) = p.r + p.g + p.b` (signed), a block's error is
+//!   `|Σ_block t(a_p) − Σ_block t(b_p)| / max(Σ_block t(b_p), 1e-12)` and the metric is the
+//!   mean over blocks. Noise that averages out within a block scores about 0, so this
+//!   separates bias at a coarse scale from per-pixel noise (and from the small shifts of
+//!   detail that a different pixel filter causes). The guard only keeps a black reference
+//!   block finite: a block black in the reference but lit in the image scores very high, on
+//!   purpose. A block with a pixel non-finite in either image scores 1.
+//!
+//! **A larger reference.** [`diff_downsampling`] accepts a reference `k` times the image's
+//! size on both axes (one integer `k ≥ 2`, e.g. a 1280×720 reference for a 320×180 render)
+//! and box-filters it down first: each reference pixel compared is the mean of a `k × k`
+//! block, summed in f64 ([`Film::box_downsample`]). `reference_downsampled` records `k`.
 //!
 //! **Non-finite values.** A pixel with a NaN or infinite channel in `a` or in `b` counts with
 //! `e_p = 1` (100% error) in the per-pixel statistics, so a broken render cannot look good,
@@ -70,6 +87,13 @@ pub struct DiffMetrics {
     pub hdr_flip: Option<f64>,
     pub mean_rgb_a: [f64; 3],
     pub mean_rgb_b: [f64; 3],
+    /// `(mean_rgb_a − mean_rgb_b) / mean_rgb_b` per channel, 0 where `mean_rgb_b` is 0.
+    pub mean_rgb_rel_diff: [f64; 3],
+    /// Mean over 8×8-pixel blocks of the relative error of the block's RGB sum.
+    pub block8_mean_rel_error: f64,
+    /// `k` when the reference was `k` times the image's size and was box-filtered `k × k`
+    /// down to it ([`diff_downsampling`]); `None` when the sizes were equal.
+    pub reference_downsampled: Option<u32>,
     /// The denominator guard `g` that was used.
     pub guard: f64,
     /// Pixels of the test image with a NaN or infinite channel.
@@ -88,6 +112,21 @@ pub enum DiffError {
         b_width: usize,
         b_height: usize,
     },
+    #[error(
+        "the reference is {b_width}×{b_height} and the image {a_width}×{a_height}: a larger \
+         reference must be k times the image's size on both axes, for one integer k ≥ 2 \
+         ({}×{}, {}×{}, …)",
+        .a_width.saturating_mul(2),
+        .a_height.saturating_mul(2),
+        .a_width.saturating_mul(3),
+        .a_height.saturating_mul(3)
+    )]
+    NotAMultiple {
+        a_width: usize,
+        a_height: usize,
+        b_width: usize,
+        b_height: usize,
+    },
     #[error("{which}: {reason}")]
     Malformed { which: &'static str, reason: String },
 }
@@ -96,6 +135,7 @@ impl DiffMetrics {
     /// A readable report, one `name: value` per line.
     pub fn to_text(&self) -> String {
         let rgb = |m: [f64; 3]| format!("{:.6e} {:.6e} {:.6e}", m[0], m[1], m[2]);
+        let percent = |m: [f64; 3]| m.map(|v| format!("{:+.4}%", 100.0 * v)).join(" ");
         [
             format!("size: {}x{}", self.width, self.height),
             format!("mean_rel_error: {:.6}", self.mean_rel_error),
@@ -113,6 +153,13 @@ impl DiffMetrics {
             format!("hdr_flip: {}", flip_text(self.hdr_flip)),
             format!("mean_rgb_a: {}", rgb(self.mean_rgb_a)),
             format!("mean_rgb_b: {}", rgb(self.mean_rgb_b)),
+            format!("mean_rgb_rel_diff: {}", percent(self.mean_rgb_rel_diff)),
+            format!("block8_mean_rel_error: {:.6}", self.block8_mean_rel_error),
+            format!(
+                "reference_downsampled: {}",
+                self.reference_downsampled
+                    .map_or_else(|| "no".to_string(), |k| format!("{k}x{k}"))
+            ),
             format!("guard: {:.6e}", self.guard),
             format!("nonfinite_a: {}", self.nonfinite_a),
             format!("nonfinite_b: {}", self.nonfinite_b),
@@ -189,6 +236,119 @@ fn finite_mean(film: &Film) -> [f64; 3] {
     }
 }
 
+/// Side of the blocks of [`DiffMetrics::block8_mean_rel_error`], in pixels.
+pub const BLOCK: usize = 8;
+
+/// Signed sum of the channels, in f64.
+fn channel_sum(p: Vec3) -> f64 {
+    let p = p.as_dvec3();
+    p.x + p.y + p.z
+}
+
+/// Relative error of the RGB sum of the block of `a` whose top-left pixel is (x0, y0)
+/// against the same block of `b` (same sizes); 1 if a pixel of it is non-finite in either.
+fn block_rel_error(a: &Film, b: &Film, x0: usize, y0: usize) -> f64 {
+    let (mut sum_a, mut sum_b) = (0.0, 0.0);
+    for y in y0..(y0 + BLOCK).min(a.height) {
+        for x in x0..(x0 + BLOCK).min(a.width) {
+            let (pa, pb) = (a.pixels[y * a.width + x], b.pixels[y * b.width + x]);
+            if !(pa.is_finite() && pb.is_finite()) {
+                return 1.0;
+            }
+            sum_a += channel_sum(pa);
+            sum_b += channel_sum(pb);
+        }
+    }
+    (sum_a - sum_b).abs() / f64::max(sum_b, ABSOLUTE_FLOOR)
+}
+
+/// [`DiffMetrics::block8_mean_rel_error`] of films of equal, checked shape (0 for no pixels).
+fn block_mean_rel_error(a: &Film, b: &Film) -> f64 {
+    let (cols, rows) = (a.width.div_ceil(BLOCK), a.height.div_ceil(BLOCK));
+    let blocks = cols * rows;
+    if blocks == 0 {
+        return 0.0;
+    }
+    let sum: f64 = (0..blocks)
+        .map(|i| block_rel_error(a, b, i % cols * BLOCK, i / cols * BLOCK))
+        .sum();
+    sum / blocks as f64
+}
+
+/// `(mean_a − mean_b) / mean_b` per channel, 0 where `mean_b` is 0.
+fn rel_diff(mean_a: [f64; 3], mean_b: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|c| {
+        if mean_b[c] == 0.0 {
+            0.0
+        } else {
+            (mean_a[c] - mean_b[c]) / mean_b[c]
+        }
+    })
+}
+
+/// How a reference of size `reference` (width, height) is fitted to an image of size
+/// `image`: `None` when the sizes are equal, `Some(k)` when the reference is `k ≥ 2` times
+/// the image's size on both axes (box-filter it by `k`). A reference smaller than the image
+/// on either axis is a [`DiffError::SizeMismatch`]; a larger one that is not the image's
+/// size times one integer is a [`DiffError::NotAMultiple`].
+pub fn downsample_factor(
+    image: (usize, usize),
+    reference: (usize, usize),
+) -> Result<Option<u32>, DiffError> {
+    let ((a_width, a_height), (b_width, b_height)) = (image, reference);
+    if image == reference {
+        return Ok(None);
+    }
+    if a_width == 0 || a_height == 0 || b_width < a_width || b_height < a_height {
+        return Err(DiffError::SizeMismatch {
+            a_width,
+            a_height,
+            b_width,
+            b_height,
+        });
+    }
+    let not_a_multiple = DiffError::NotAMultiple {
+        a_width,
+        a_height,
+        b_width,
+        b_height,
+    };
+    let k = b_width / a_width;
+    if b_width % a_width != 0 || b_height % a_height != 0 || b_height / a_height != k {
+        return Err(not_a_multiple);
+    }
+    // Sizes differ and the factor is shared, so k ≥ 2.
+    u32::try_from(k).map(Some).map_err(|_| not_a_multiple)
+}
+
+/// [`diff`] against a reference that may also be `k` times the image's size on both axes
+/// (integer `k ≥ 2`; see [`downsample_factor`]): such a reference is box-filtered `k × k`
+/// down to the image's size first ([`Film::box_downsample`]) and
+/// [`DiffMetrics::reference_downsampled`] is `Some(k)`. Returns the metrics and the
+/// reference at the image's size.
+pub fn diff_downsampling(a: &Film, reference: Film) -> Result<(DiffMetrics, Film), DiffError> {
+    reference
+        .check_shape()
+        .map_err(|reason| DiffError::Malformed {
+            which: "reference",
+            reason,
+        })?;
+    let k = downsample_factor((a.width, a.height), (reference.width, reference.height))?;
+    let b = match k {
+        None => reference,
+        // downsample_factor checked that k divides both sides.
+        Some(k) => reference
+            .box_downsample(k as usize)
+            .ok_or_else(|| DiffError::Malformed {
+                which: "reference",
+                reason: format!("cannot be box-filtered by {k}"),
+            })?,
+    };
+    let mut m = diff(a, &b)?;
+    m.reference_downsampled = k;
+    Ok((m, b))
+}
+
 /// Compares `a` against `b_reference`; see the [module docs](self) for the definitions.
 /// Fails only if the sizes differ or a film's pixel count does not match its size.
 pub fn diff(a: &Film, b_reference: &Film) -> Result<DiffMetrics, DiffError> {
@@ -250,6 +410,7 @@ pub fn diff(a: &Film, b_reference: &Film) -> Result<DiffMetrics, DiffError> {
         (mean, mean_sq, errors[n - 1], above, errors[rank - 1])
     };
 
+    let (mean_rgb_a, mean_rgb_b) = (finite_mean(a), finite_mean(b));
     Ok(DiffMetrics {
         width: a.width,
         height: a.height,
@@ -264,8 +425,11 @@ pub fn diff(a: &Film, b_reference: &Film) -> Result<DiffMetrics, DiffError> {
         ssim: super::ssim::ssim(a, b),
         flip: flip.map(|f| f.flip),
         hdr_flip: flip.map(|f| f.hdr_flip),
-        mean_rgb_a: finite_mean(a),
-        mean_rgb_b: finite_mean(b),
+        mean_rgb_a,
+        mean_rgb_b,
+        mean_rgb_rel_diff: rel_diff(mean_rgb_a, mean_rgb_b),
+        block8_mean_rel_error: block_mean_rel_error(a, b),
+        reference_downsampled: None,
         guard,
         nonfinite_a: a.count_nonfinite(),
         nonfinite_b: b.count_nonfinite(),
@@ -288,26 +452,14 @@ pub fn error_colour(t: f64) -> [u8; 3] {
     [0, 1, 2].map(|c| ((lo[c] + (hi[c] - lo[c]) * f) * 255.0).round() as u8)
 }
 
-/// Writes a false-colour PNG of the per-pixel relative error of `a` against the reference `b`
-/// (definition in the [module docs](self)): `e_p × scale` through black → blue → green →
-/// yellow → red, saturating at 1. Pixels non-finite in either image are drawn white.
-/// Staged in `out`.
-pub fn stage_error_png(
-    out: &mut crate::output::Outputs,
-    path: &Path,
-    a: &Film,
-    b: &Film,
-    scale: f32,
-) -> Result<(), FilmError> {
-    let (errors, _) = relative_errors(a, b).map_err(|e| FilmError::Invalid {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    // Shape only: non-finite input pixels are drawn white.
-    super::check_film_shape(path, a)?;
+/// The false-colour picture of the per-pixel relative error of `a` against the reference
+/// `b` (definition in the [module docs](self)), 3 bytes per pixel, row-major: `e_p × scale`
+/// through black → blue → green → yellow → red ([`error_colour`]), saturating at 1. Pixels
+/// non-finite in either image are white.
+pub fn error_rgb8(a: &Film, b: &Film, scale: f32) -> Result<Vec<u8>, DiffError> {
+    let (errors, _) = relative_errors(a, b)?;
     let scale = f64::from(scale);
-    let rgb = a
-        .pixels
+    Ok(a.pixels
         .iter()
         .zip(&b.pixels)
         .zip(&errors)
@@ -318,8 +470,61 @@ pub fn stage_error_png(
                 [255; 3]
             }
         })
-        .collect();
+        .collect())
+}
+
+/// [`error_rgb8`] for writing to `path`: checked shapes, errors naming `path`.
+fn error_rgb8_for(path: &Path, a: &Film, b: &Film, scale: f32) -> Result<Vec<u8>, FilmError> {
+    let rgb = error_rgb8(a, b, scale).map_err(|e| FilmError::Invalid {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    // Shape only: non-finite input pixels are drawn white.
+    super::check_film_shape(path, a)?;
+    Ok(rgb)
+}
+
+/// Writes [`error_rgb8`] of `a` against `b` as a PNG of the image's size. Staged in `out`.
+pub fn stage_error_png(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    a: &Film,
+    b: &Film,
+    scale: f32,
+) -> Result<(), FilmError> {
+    let rgb = error_rgb8_for(path, a, b, scale)?;
     stage_rgb8_png(out, path, a.width, a.height, rgb)
+}
+
+/// Writes one PNG of three panels of the image's size side by side: the reference `b`, the
+/// image `a` (both tone-mapped like `render --png`, [`super::tone_map_rgb8`], at `exposure`
+/// stops) and the error picture [`error_rgb8`] at `scale`. `b` must have `a`'s size (a
+/// larger reference is box-filtered first, [`diff_downsampling`]). Staged in `out`.
+pub fn stage_side_by_side_png(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    a: &Film,
+    b: &Film,
+    exposure: f32,
+    scale: f32,
+) -> Result<(), FilmError> {
+    let error = error_rgb8_for(path, a, b, scale)?;
+    let width = a
+        .width
+        .checked_mul(3)
+        .ok_or_else(|| FilmError::invalid(path, "image too wide for three panels"))?;
+    let panels = [
+        super::tone_map_rgb8(b, exposure),
+        super::tone_map_rgb8(a, exposure),
+        error,
+    ];
+    // Bytes in one row of one panel (no overflow: `width` is the same product).
+    let row = 3 * a.width;
+    let rgb = (0..a.height)
+        .flat_map(|y| panels.iter().flat_map(move |p| &p[y * row..(y + 1) * row]))
+        .copied()
+        .collect();
+    stage_rgb8_png(out, path, width, a.height, rgb)
 }
 
 #[cfg(test)]
@@ -483,9 +688,94 @@ mod tests {
     fn text_report_has_one_metric_per_line() {
         let b = gradient(4, 4);
         let text = diff(&b, &b).unwrap().to_text();
-        assert_eq!(text.lines().count(), 16);
+        assert_eq!(text.lines().count(), 19);
         assert!(text.lines().all(|l| l.contains(": ")));
         assert!(text.contains("mean_rel_error: 0.000000"));
+    }
+
+    #[test]
+    fn blocks_include_the_partial_edge_blocks() {
+        // 9×1: a full block of 8 pixels and a partial block of 1.
+        let b = film(9, 1, &[[1.0, 0.5, 0.5]; 9]);
+        let mut a = b.clone();
+        // Full block: +0.8 on one pixel over a sum of 16 → 0.05; partial block: ×1.5 → 0.5.
+        a.set(3, 0, Vec3::new(1.8, 0.5, 0.5));
+        a.set(8, 0, Vec3::new(1.5, 0.75, 0.75));
+        let m = diff(&a, &b).unwrap();
+        assert!(
+            close(m.block8_mean_rel_error, (0.05 + 0.5) / 2.0, 1e-6),
+            "{}",
+            m.block8_mean_rel_error
+        );
+        // Errors of opposite sign inside a block cancel.
+        let mut c = b.clone();
+        c.set(0, 0, Vec3::new(1.25, 0.5, 0.5));
+        c.set(1, 0, Vec3::new(0.75, 0.5, 0.5));
+        assert_eq!(diff(&c, &b).unwrap().block8_mean_rel_error, 0.0);
+        // A non-finite pixel makes its block score 1.
+        c.set(8, 0, Vec3::new(f32::NAN, 0.0, 0.0));
+        assert_eq!(diff(&c, &b).unwrap().block8_mean_rel_error, 0.5);
+    }
+
+    #[test]
+    fn mean_rgb_rel_diff_is_zero_for_a_black_channel() {
+        let b = film(2, 1, &[[1.0, 0.0, 2.0], [3.0, 0.0, 2.0]]);
+        let a = film(2, 1, &[[1.0, 0.5, 1.0], [2.0, 0.5, 1.0]]);
+        let m = diff(&a, &b).unwrap();
+        assert!(close(m.mean_rgb_rel_diff[0], -0.25, 1e-12));
+        assert_eq!(m.mean_rgb_rel_diff[1], 0.0);
+        assert!(close(m.mean_rgb_rel_diff[2], -0.5, 1e-12));
+        assert!(m
+            .to_text()
+            .contains("mean_rgb_rel_diff: -25.0000% +0.0000% -50.0000%"));
+    }
+
+    #[test]
+    fn downsample_factor_accepts_one_integer_factor() {
+        assert_eq!(downsample_factor((4, 3), (4, 3)), Ok(None));
+        assert_eq!(downsample_factor((320, 180), (1280, 720)), Ok(Some(4)));
+        assert_eq!(downsample_factor((4, 3), (8, 6)), Ok(Some(2)));
+        for big in [(6, 6), (12, 8), (8, 4), (4, 8), (7, 6)] {
+            let err = downsample_factor((4, 4), big).unwrap_err();
+            assert!(matches!(err, DiffError::NotAMultiple { .. }), "{big:?}");
+            assert!(err.to_string().contains("8×8, 12×12"), "{err}");
+        }
+        for other in [(2, 2), (8, 2), (2, 8)] {
+            let err = downsample_factor((4, 4), other).unwrap_err();
+            assert!(matches!(err, DiffError::SizeMismatch { .. }), "{other:?}");
+        }
+        assert!(downsample_factor((0, 4), (8, 8)).is_err());
+    }
+
+    #[test]
+    fn box_downsample_takes_block_means() {
+        let big = film(
+            4,
+            2,
+            &[
+                [1.0, 0.0, 0.0],
+                [2.0, 0.0, 0.0],
+                [0.0, 4.0, 0.0],
+                [0.0, 0.0, 8.0],
+                [3.0, 0.0, 0.0],
+                [6.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+            ],
+        );
+        let small = big.box_downsample(2).unwrap();
+        assert_eq!((small.width, small.height), (2, 1));
+        assert_eq!(
+            small.pixels,
+            vec![Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 2.0)]
+        );
+        assert_eq!(big.box_downsample(1).as_ref(), Some(&big));
+        assert!(big.box_downsample(3).is_none() && big.box_downsample(0).is_none());
+        let (m, fitted) = diff_downsampling(&small, big).unwrap();
+        assert_eq!(fitted, small);
+        assert_eq!(m.reference_downsampled, Some(2));
+        assert_eq!(m.mean_rel_error, 0.0);
+        assert!(m.to_text().contains("reference_downsampled: 2x2"));
     }
 
     #[test]
