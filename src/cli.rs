@@ -15,8 +15,24 @@ pub struct Cli {
     /// Worker threads (default: all cores).
     #[arg(long, global = true)]
     pub threads: Option<usize>,
+    /// More messages: phase timings (-v), everything (-vv). `RUST_LOG` (env_logger's
+    /// syntax, e.g. `warn` or `manylight=debug`) overrides this and `-q`.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
     #[command(subcommand)]
     pub command: Command,
+}
+
+impl Command {
+    /// The command's `-q`: warnings and errors only.
+    pub fn quiet(&self) -> bool {
+        match self {
+            Command::Render(a) => a.quiet,
+            Command::Sweep(a) => a.quiet,
+            Command::Prepare(a) => a.quiet,
+            _ => false,
+        }
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -61,6 +77,9 @@ pub enum Command {
     Info {
         /// Scene file (TOML, pbrt-v4 `.pbrt`, or Mitsuba 3/0.6 `.xml`).
         scene: PathBuf,
+        /// Files the scene names but that cannot be read are errors (see `render --strict`).
+        #[arg(long)]
+        strict: bool,
     },
     /// Compare an image against a reference: relative errors (mean, MSE, RMSE, p99, max,
     /// fraction above 2%, mean over 8×8 blocks), SSIM, ꟻLIP, mean RGB and its relative
@@ -284,6 +303,10 @@ pub struct SceneOverrideArgs {
     /// Random seed for VPLs and camera jitter (overrides `[vpl] seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// A texture, include or environment image that a pbrt or Mitsuba scene names but
+    /// that cannot be read is an error (exit 2), not a warning with a constant instead.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 impl SceneOverrideArgs {
@@ -298,6 +321,7 @@ impl SceneOverrideArgs {
             seed: self.seed,
             clamp: self.clamp,
             distribution: self.vpl_distribution,
+            strict: self.strict,
         }
     }
 }

@@ -76,6 +76,7 @@ pub mod gather;
 pub mod input;
 pub mod light;
 pub mod limits;
+pub mod logging;
 pub mod math;
 pub mod memory;
 pub mod output;

@@ -41,6 +41,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    manylight::logging::init(cli.command.quiet(), cli.verbose);
     match cli.threads {
         Some(n) => {
             if let Err(e) = manylight::pool::init(n) {
@@ -73,7 +74,7 @@ fn main() -> ExitCode {
         }
         Command::Prepare(args) => app::prepare::run(&args),
         Command::Merge { parts, out, png } => app::merge::run(&parts, &out, png.as_deref()),
-        Command::Info { scene } => app::info::run(&scene),
+        Command::Info { scene, strict } => app::info::run(&scene, strict),
         Command::Diff {
             image,
             reference,

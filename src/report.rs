@@ -187,7 +187,7 @@ impl RenderReport {
     pub fn summary(&self, out: &std::path::Path) -> String {
         let v = &self.vpls;
         format!(
-            "manylight: {} {}x{} spp {} | {} VPLs ({} omni, {} oriented, {} directional) | {:.2} s ({:.2} render) | {} shadow rays, {:.2} Mrays/s | {}",
+            "{} {}x{} spp {} | {} VPLs ({} omni, {} oriented, {} directional) | {:.2} s ({:.2} render) | {} shadow rays, {:.2} Mrays/s | {}",
             self.method,
             self.width,
             self.height,

@@ -678,3 +678,46 @@ fn spot_lights_have_their_own_setting() {
     assert_eq!(res.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&res.stderr).contains("--spot-error"));
 }
+
+/// Messages go through the log levels: the summary is an `info` line (hidden by `-q`),
+/// warnings stay with `-q`, `-v` adds the phase timings, and `RUST_LOG` overrides the flags.
+#[test]
+fn log_levels_follow_quiet_verbose_and_rust_log() {
+    let dir = scratch("log_levels");
+    // A pbrt scene with an ignored statement: one warning on every load.
+    std::fs::write(
+        dir.join("s.pbrt"),
+        "LookAt 0 0 5  0 0 0  0 1 0\nCamera \"perspective\"\nFilm \"rgb\" \"integer xresolution\" 8 \
+         \"integer yresolution\" 8\nPixelFilter \"box\"\nWorldBegin\n\
+         LightSource \"point\" \"point3 from\" [0 0 2] \"rgb I\" [1 1 1]\n\
+         Shape \"trianglemesh\" \"point3 P\" [-1 -1 0 1 -1 0 0 1 0] \"integer indices\" [0 1 2]\n",
+    )
+    .expect("scene");
+    let run = |flags: &[&str], rust_log: Option<&str>| {
+        let mut c = manylight();
+        c.current_dir(&dir)
+            .args(["render", "s.pbrt", "-o", "o.exr", "--backend", "bvh"])
+            .args(flags)
+            .env_remove("RUST_LOG");
+        if let Some(v) = rust_log {
+            c.env("RUST_LOG", v);
+        }
+        let out = c.output().expect("run");
+        assert!(out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let summary = |e: &str| e.lines().any(|l| l.starts_with("manylight: brute 8x8"));
+    let warning = |e: &str| e.contains("manylight: warning:") && e.contains("PixelFilter");
+    let timings = |e: &str| e.contains("manylight: debug: timings:");
+    let plain = run(&[], None);
+    assert!(
+        summary(&plain) && warning(&plain) && !timings(&plain),
+        "{plain}"
+    );
+    let quiet = run(&["-q"], None);
+    assert!(!summary(&quiet) && warning(&quiet), "{quiet}");
+    let verbose = run(&["-v"], None);
+    assert!(summary(&verbose) && timings(&verbose), "{verbose}");
+    let env = run(&["-v"], Some("error"));
+    assert!(!summary(&env) && !warning(&env) && !timings(&env), "{env}");
+}

@@ -125,9 +125,13 @@ fn both_versions_spellings_load_the_same_scene() {
     };
     let c3 = load("mitsuba_conductor3", &cond("3.0.0"));
     let c06 = load("mitsuba_conductor06", &cond("0.6.0"));
-    let ks = |s: &Scene| s.materials[s.shading[0].material as usize].ks;
-    assert!(close(ks(&c3), Vec3::ONE), "{}", ks(&c3));
-    assert!(ks(&c06).x > ks(&c06).z, "copper is red: {}", ks(&c06));
+    // A smooth conductor is a mirror of its normal-incidence reflectance.
+    let f0 = |s: &Scene| match s.materials[s.shading[0].material as usize].specular {
+        Some(manylight::scene::Specular::Mirror { f0 }) => f0,
+        other => panic!("not a mirror: {other:?}"),
+    };
+    assert!(close(f0(&c3), Vec3::ONE), "{}", f0(&c3));
+    assert!(f0(&c06).x > f0(&c06).z, "copper is red: {}", f0(&c06));
 }
 
 #[test]
@@ -383,11 +387,18 @@ fn bsdfs_map_onto_lambert_and_phong_with_warnings() {
     );
     assert!(m(4).kd == Vec3::ZERO && m(4).ks.z < m(4).ks.x, "gold");
     assert!(m(4).ns > 1.0 && m(4).ns < 100.0, "rough: {}", m(4).ns);
-    // Water: F0 = ((1.333 − 1)/(1.333 + 1))² relative to air.
-    let eta: f32 = 1.333 / 1.000_277;
-    let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
-    assert!((m(6).ks.x - f0).abs() < 1e-3, "{} vs {f0}", m(6).ks.x);
-    assert!(m(8).ks.x > 0.0);
+    // Water relative to air: smooth glass of that index; the thin sheet of bk7.
+    use manylight::scene::Specular;
+    match m(6).specular {
+        Some(Specular::Glass { eta, thin: false }) => {
+            assert!((eta - 1.333 / 1.000_277).abs() < 1e-4, "{eta}")
+        }
+        other => panic!("water: {other:?}"),
+    }
+    assert!(matches!(
+        m(8).specular,
+        Some(Specular::Glass { thin: true, .. })
+    ));
     assert_eq!(
         s.indices.len(),
         12,

@@ -318,6 +318,18 @@ fn textures_load_scale_or_fall_back_with_a_warning() {
     let m1 = &s.materials[s.shading[1].material as usize];
     assert_eq!((m1.kd_texture, m1.kd), (None, Vec3::splat(0.5)));
     assert!(has_warning(&s, "scene.pbrt:8:") && has_warning(&s, "missing.tga"));
+    // With --strict it is an error naming the statement and the file.
+    let out = manylight()
+        .args(["info", "--strict"])
+        .arg(dir.join("scene.pbrt"))
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("scene.pbrt:8") && err.contains("missing.tga"),
+        "{err}"
+    );
     // A render goes on without it, and the absent file is not among the hashed inputs.
     let scene = dir.join("scene.pbrt");
     let out = manylight()

@@ -105,8 +105,8 @@ pub fn run(o: &Options<'_>) -> Result<()> {
     let (m, fb) = metrics::diff_downsampling(&fa, fb)
         .map_err(|e| Error::Usage(format!("{} vs {}: {e}", a.display(), b.display())))?;
     if let Some(k) = m.reference_downsampled {
-        eprintln!(
-            "manylight: note: reference {} {}x{} box-filtered {k}x{k} to {}x{}",
+        log::info!(
+            "note: reference {} {}x{} box-filtered {k}x{k} to {}x{}",
             b.display(),
             full.0,
             full.1,

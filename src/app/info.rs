@@ -4,8 +4,12 @@ use crate::error::Result;
 use crate::scene::{Overrides, Scene};
 use std::path::Path;
 
-pub fn run(path: &Path) -> Result<()> {
-    let scene = Scene::load(path, &Overrides::default())?;
+pub fn run(path: &Path, strict: bool) -> Result<()> {
+    let ov = Overrides {
+        strict,
+        ..Overrides::default()
+    };
+    let scene = Scene::load(path, &ov)?;
     let b = scene.bounds;
     outln!("scene: {}", path.display());
     outln!("triangles: {}", scene.indices.len());

@@ -39,8 +39,8 @@ pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
         film::stage_png(&mut files, p, &merged, 0.0)?;
     }
     files.commit()?;
-    eprintln!(
-        "manylight: merged {} parts into a {}x{} image | {}",
+    log::info!(
+        "merged {} parts into a {}x{} image | {}",
         parts.len(),
         merged.width,
         merged.height,

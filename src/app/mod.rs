@@ -67,7 +67,7 @@ pub fn backend_kind(arg: Option<BackendArg>, quiet: bool) -> Result<BackendKind>
         None => {
             let k = BackendKind::default_available();
             if k != BackendKind::Embree && !quiet {
-                eprintln!("manylight: note: {}", visibility::EMBREE_ADVICE);
+                log::info!("note: {}", visibility::EMBREE_ADVICE);
             }
             k
         }
@@ -128,16 +128,17 @@ pub fn log_progress(pb: &ProgressBar, every: std::time::Duration) {
                 } else {
                     "eta unknown".into()
                 };
-                eprintln!(
-                    "manylight: progress: {}: {:.1}% ({pos}/{len}), {:.0} s elapsed, {eta}",
+                log::info!(
+                    "progress: {}: {:.1}% ({pos}/{len}), {:.0} per s, {:.0} s elapsed, {eta}",
                     pb.message(),
                     100.0 * pos as f64 / len as f64,
+                    pb.per_sec(),
                     pb.elapsed().as_secs_f64(),
                 );
             }
         });
     if let Err(e) = spawned {
-        eprintln!("manylight: warning: no progress lines: {e}");
+        log::warn!("no progress lines: {e}");
     }
 }
 

@@ -41,10 +41,14 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     crate::prep::stage(&mut files, &a.out, &scene, &lights, trees.as_ref())?;
     files.commit()?;
     if !a.quiet {
-        eprintln!(
-            "manylight: prepared {} VPLs{} in {:.2} s ({:.2} s generating) | scene hash {:016x} | {}",
+        log::info!(
+            "prepared {} VPLs{} in {:.2} s ({:.2} s generating) | scene hash {:016x} | {}",
             lights.len(),
-            if trees.is_some() { " and their light trees" } else { "" },
+            if trees.is_some() {
+                " and their light trees"
+            } else {
+                ""
+            },
             t.elapsed().as_secs_f64(),
             generate.time_s,
             crate::prep::scene_hash(&scene),

@@ -171,12 +171,17 @@ impl<'a> RenderJob<'a> {
         let (a, scene) = (self.args, &self.scene);
         if let (Some((k, n)), false) = (self.part, a.force) {
             if self.up_to_date() {
-                if !a.quiet || std::env::var_os("SLURM_JOB_ID").is_some() {
-                    eprintln!(
-                        "manylight: part {k}/{n} is up to date in {} (same inputs and settings); skipped (--force renders it again)",
-                        a.out.display()
-                    );
-                }
+                // Shown in batch jobs even when quiet: a log must say why a part did nothing.
+                let level = if std::env::var_os("SLURM_JOB_ID").is_some() {
+                    log::Level::Warn
+                } else {
+                    log::Level::Info
+                };
+                log::log!(
+                    level,
+                    "part {k}/{n} is up to date in {} (same inputs and settings); skipped (--force renders it again)",
+                    a.out.display()
+                );
                 return Ok(());
             }
         }
@@ -228,9 +233,16 @@ impl<'a> RenderJob<'a> {
         if let (Some(text), None) = (&stats, stats_file(&a.stats)) {
             outln!("{text}");
         }
-        if !a.quiet {
-            eprintln!("{}", report.summary(&a.out));
-        }
+        log::info!("{}", report.summary(&a.out));
+        let t = &out.time;
+        log::debug!(
+            "timings: backend build {:.3} s, VPLs {:.3} s, gather {:.3} s, solve {:.3} s, total {:.3} s",
+            t.build,
+            t.vpl,
+            t.gather,
+            t.render,
+            t.total
+        );
         Ok(())
     }
 

@@ -229,8 +229,8 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     files.commit()?;
     if !a.quiet {
         if !labelled {
-            eprintln!(
-                "manylight: note: no font found (set MANYLIGHT_FONT or install fonts-dejavu-core); the plot has no text"
+            log::info!(
+                "note: no font found (set MANYLIGHT_FONT or install fonts-dejavu-core); the plot has no text"
             );
         }
         outln!(
@@ -263,7 +263,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
                 if r.pareto { "*" } else { "" }
             );
         }
-        eprintln!("manylight: wrote {} and {}", csv.display(), png.display());
+        log::info!("wrote {} and {}", csv.display(), png.display());
     }
     Ok(())
 }

@@ -195,6 +195,9 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub clamp: Option<f32>,
     pub distribution: Option<VplDistribution>,
+    /// Files a pbrt or Mitsuba scene names but that cannot be read (textures, includes,
+    /// environment images) are errors instead of warnings.
+    pub strict: bool,
 }
 
 /// The whole scene, immutable after loading and shared by all workers.
@@ -497,7 +500,7 @@ impl Scene {
             Self::from_parsed(path, desc, &text, ov)?
         };
         for w in &scene.warnings {
-            eprintln!("manylight: warning: {w}");
+            log::warn!("{w}");
         }
         Ok(scene)
     }

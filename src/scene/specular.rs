@@ -206,9 +206,9 @@ mod tests {
             // Radiance through the interface scales by 1/η².
             let [_, tr] = glass.scatter(d, n, n, None, Transport::Radiance);
             assert!((tr.unwrap().weight.x * 2.25 - t.weight.x).abs() < 1e-6);
-            // Leaving the glass along the refracted ray comes back out along `d`.
-            let [_, back] = glass.scatter(t.dir, n, n, None, Transport::Flux);
-            assert!((back.unwrap().dir - d).length() < 1e-4);
+            // Reversed, the refracted ray leaves the glass along the reversed `d`.
+            let [_, back] = glass.scatter(-t.dir, n, n, None, Transport::Flux);
+            assert!((back.unwrap().dir + d).length() < 1e-4);
         }
     }
 

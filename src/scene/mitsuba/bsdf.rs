@@ -336,6 +336,13 @@ impl Loader {
                 }
                 match self.imp.load_image(&path, raw) {
                     Ok(id) => Tex::Image(id),
+                    Err(e) if self.imp.strict => {
+                        return Err(crate::error::Error::input(
+                            &at.0,
+                            Some(at.1),
+                            format!("texture: {e} (--strict)"),
+                        ))
+                    }
                     Err(e) => {
                         self.imp
                             .warn(&at, at.1, format!("texture: {e}: using a constant 0.5"));

@@ -349,6 +349,7 @@ pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
         return Err(src.error(root, "the root element must be <scene>"));
     }
     let mut ld = Loader::new();
+    ld.imp.strict = ov.strict;
     match root.attribute("version") {
         Some(v) if v.trim().starts_with("0.") => ld.version = 0,
         Some(v)

@@ -397,6 +397,9 @@ impl Importer {
                             return Ok(());
                         }
                         Ok(_) => self.warn(at, at.1, format!("infinite light: '{}' is not square (pbrt-v4's equal-area map): constant L used", file.display())),
+                        Err(e) if self.strict => {
+                            return Err(Error::input(&at.0, Some(at.1), format!("infinite light: {e} (--strict)")))
+                        }
                         Err(e) => self.warn(at, at.1, format!("infinite light: {e}: constant L used")),
                     }
                 }

@@ -358,6 +358,13 @@ impl Importer {
                             c
                         }
                     }),
+                    Err(e) if self.strict => {
+                        return Err(Error::input(
+                            &at.0,
+                            Some(at.1),
+                            format!("texture {name:?}: {e} (--strict)"),
+                        ))
+                    }
                     Err(e) => {
                         self.warn(
                             at,

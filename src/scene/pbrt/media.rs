@@ -10,8 +10,9 @@ use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
 use crate::scene::Medium;
 
-/// A named medium as the renderer can hold it: `None` when it cannot.
-pub type MediumDef = Option<(f32, f32)>;
+/// A named medium as the renderer can hold it (`σa`, `σs`, the approximations it needs,
+/// reported where it is used, and where it was made): `None` when it cannot.
+pub type MediumDef = Option<(f32, f32, Vec<&'static str>, At)>;
 
 impl Importer {
     /// `MakeNamedMedium "name" "string type" "homogeneous" …`.
@@ -32,18 +33,19 @@ impl Importer {
                 ));
             }
             let grey = |c: Rgb| (c - Rgb::splat(c.x)).abs().max_element() <= 1e-6 * c.max_element();
+            let mut approx = Vec::new();
             if !(grey(sa) && grey(ss)) {
-                self.approx(at, "coloured medium made grey (luminance)");
+                approx.push("coloured medium made grey (luminance)");
             }
             if ps.float("g").is_some_and(|g| g != 0.0) {
-                self.approx(at, "anisotropic medium made isotropic");
+                approx.push("anisotropic medium made isotropic");
             }
             if ps.get("Le", &["rgb", "spectrum", "blackbody"]).is_some() {
-                self.approx(at, "medium emission ignored");
+                approx.push("medium emission ignored");
             }
             ps.ignore("preset");
             ps.ignore("Lescale");
-            Some((luminance(sa), luminance(ss)))
+            Some((luminance(sa), luminance(ss), approx, at.clone()))
         } else {
             self.warn(
                 at,
@@ -63,8 +65,13 @@ impl Importer {
     /// The medium the camera is in, if it maps.
     pub(crate) fn camera_medium(&mut self) -> Option<Medium> {
         let (name, at) = self.options.camera_medium.clone()?;
-        match self.media.get(&name) {
-            Some(Some((sa, ss))) => Some(Medium::new(*sa, *ss, None, 4)),
+        match self.media.get(&name).cloned() {
+            Some(Some((sa, ss, approx, made))) => {
+                for a in approx {
+                    self.approx(&made, a);
+                }
+                Some(Medium::new(sa, ss, None, 4))
+            }
             Some(None) => None,
             None => {
                 self.warn(

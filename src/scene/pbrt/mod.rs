@@ -87,6 +87,8 @@ pub(crate) struct Shape {
 
 /// Everything gathered while reading the files.
 pub(crate) struct Importer {
+    /// `--strict`: unreadable files the scene names are errors.
+    pub(crate) strict: bool,
     pub(crate) data: MeshData,
     pub(crate) warnings: Vec<String>,
     pub(crate) approximations: BTreeSet<String>,
@@ -133,6 +135,7 @@ impl Importer {
         data.materials
             .push(crate::scene::Material::default_named("pbrt default"));
         Importer {
+            strict: false,
             data,
             warnings: Vec::new(),
             approximations: BTreeSet::new(),
@@ -177,6 +180,13 @@ impl Importer {
                 // behind (an `Include "models/.pbrt"` of nothing); the scene may then lack
                 // what that file held, which the warning says.
                 if let Err(r) = crate::input::regular_file(&file) {
+                    if self.strict {
+                        return Err(Error::input(
+                            &at.0,
+                            Some(at.1),
+                            format!("{name} '{}': {r} (--strict)", file.display()),
+                        ));
+                    }
                     self.warn(
                         &at,
                         at.1,
@@ -595,6 +605,7 @@ impl Importer {
 /// Reads the pbrt-v4 scene `text` of `path` (and the files it includes) into a scene.
 pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
     let mut imp = Importer::new();
+    imp.strict = ov.strict;
     let mut includes = 0;
     let mut cursors = vec![Cursor::new(
         path.to_path_buf(),
