@@ -143,8 +143,20 @@ pub struct RenderArgs {
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
     /// Output image (linear OpenEXR with metadata).
-    #[arg(long, short, value_name = "OUT.exr")]
-    pub out: PathBuf,
+    #[arg(
+        long,
+        short,
+        value_name = "OUT.exr",
+        required_unless_present = "estimate"
+    )]
+    pub out: Option<PathBuf>,
+    /// Measure instead of rendering: write as JSON (`-`: standard output) the memory this
+    /// render needs (the estimate checked before rendering, and a pilot's peak resident
+    /// set) and its wall time, fitted from a pilot that runs every stage but shades only a
+    /// sixteenth of the rows (at least 16). Writes nothing else: the output flags are
+    /// accepted and ignored, so that a task's own command line can be measured.
+    #[arg(long, value_name = "FILE.json")]
+    pub estimate: Option<PathBuf>,
     /// Also write a tone-mapped sRGB PNG (default path: OUT with extension .png; give
     /// another as `--png FILE.png` or `--png=FILE.png`).
     #[arg(long, value_name = "FILE.png", num_args = 0..=1)]

@@ -18,7 +18,8 @@
 //!
 //! [`part`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
 //! arrays: `scripts/slurm/`); [`mod@reference`] is an independent path tracer; [`memory`]
-//! refuses renders that cannot fit before they allocate.
+//! refuses renders that cannot fit before they allocate, and [`estimate`] measures a
+//! render's memory and time for a batch job's request.
 //!
 //! [`sweep`] runs methods over their accuracy knobs on shared inputs and [`plot`] draws
 //! error against time; `manylight bench` ([`mod@bench`]) prints the benchmark table.
@@ -71,6 +72,7 @@ pub mod app;
 pub mod bench;
 pub mod cli;
 pub mod error;
+pub mod estimate;
 pub mod film;
 pub mod gather;
 pub mod input;

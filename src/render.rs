@@ -140,12 +140,30 @@ pub fn lights_for(
     }
 }
 
-/// Renders `scene` with `cfg`; `progress` is advanced per finished pixel.
-pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Result<RenderOutput> {
-    check_memory(scene, cfg)?;
+/// What a render computes before its solver shades a pixel: the backend, the VPLs (and
+/// prebuilt light trees), the gather points of the whole image and, for
+/// `--target-error`, the pilot's choice of settings.
+pub struct SetUp {
+    pub vis: Box<dyn Visibility>,
+    pub lights: LightSet,
+    pub generate: GenerateStats,
+    pub trees: Option<crate::light::tree::LightTrees>,
+    pub clamping: Option<crate::light::clamp::ClampReport>,
+    pub gather: GatherBuffer,
+    pub volume_points: usize,
+    /// The settings to render with: the configuration's, or the pilot's choice.
+    pub settings: Box<dyn Settings>,
+    pub pilot: Option<crate::target::PilotReport>,
+    /// Seconds of the backend build and of the gather pass.
+    pub build_s: f64,
+    pub gather_s: f64,
+}
+
+/// Runs every stage of a render of `scene` with `cfg` up to the solver ([`SetUp`]).
+pub fn set_up(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Result<SetUp> {
     let t0 = Instant::now();
     let vis = build_backend(scene, cfg.backend)?;
-    let build = t0.elapsed().as_secs_f64();
+    let build_s = t0.elapsed().as_secs_f64();
     let mut trees = None;
     let (lights, generate) = match &cfg.load_prep {
         Some(p) => {
@@ -160,7 +178,7 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
     let clamping = crate::light::clamp::report(scene, vis.as_ref(), &lights);
     let t1 = Instant::now();
     let gather = gather::trace(scene, vis.as_ref(), cfg.spp, scene.vpl.seed);
-    let t_gather = t1.elapsed().as_secs_f64();
+    let gather_s = t1.elapsed().as_secs_f64();
     let volume_points = if scene.medium.is_some() {
         gather.volume_points()
     } else {
@@ -186,45 +204,71 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
             (s, Some(report))
         }
     };
-    let (film, solver, t_render) = solve_region(
-        scene,
-        &gather,
-        &lights,
-        vis.as_ref(),
-        settings.as_ref(),
-        cfg.spot_mode(),
-        cfg.region,
-        trees.as_ref(),
-        progress,
-    );
-    Ok(RenderOutput {
-        film,
+    Ok(SetUp {
+        vis,
+        lights,
+        generate,
+        trees,
+        clamping,
+        gather,
+        volume_points,
         settings,
         pilot,
-        lights,
-        generate: generate.clone(),
+        build_s,
+        gather_s,
+    })
+}
+
+impl SetUp {
+    /// The solver over the pixels of `region` ([`solve_region`]) with `cfg`'s spot stage.
+    pub fn solve(
+        &self,
+        scene: &Scene,
+        cfg: &RenderConfig,
+        region: Option<crate::part::Region>,
+        progress: &ProgressBar,
+    ) -> (Film, SolverStats, f64) {
+        solve_region(
+            scene,
+            &self.gather,
+            &self.lights,
+            self.vis.as_ref(),
+            self.settings.as_ref(),
+            cfg.spot_mode(),
+            region,
+            self.trees.as_ref(),
+            progress,
+        )
+    }
+}
+
+/// Renders `scene` with `cfg`; `progress` is advanced per finished pixel.
+pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Result<RenderOutput> {
+    check_memory(scene, cfg)?;
+    let t0 = Instant::now();
+    let s = set_up(scene, cfg, progress)?;
+    let (film, solver, t_render) = s.solve(scene, cfg, cfg.region, progress);
+    let points = s.gather.points.len();
+    Ok(RenderOutput {
+        film,
+        settings: s.settings,
+        pilot: s.pilot,
+        lights: s.lights,
+        generate: s.generate.clone(),
         solver,
         time: Timings {
             total: t0.elapsed().as_secs_f64(),
-            build,
-            vpl: generate.time_s,
-            gather: t_gather,
+            build: s.build_s,
+            vpl: s.generate.time_s,
+            gather: s.gather_s,
             render: t_render,
         },
-        backend: vis.name(),
-        clamping,
-        gather_points: gather.points.len() - volume_points,
-        volume_points,
-        time_samples: if scene.has_motion() {
-            gather.points.len()
-        } else {
-            0
-        },
-        lens_samples: if scene.camera.has_lens() {
-            gather.points.len()
-        } else {
-            0
-        },
+        backend: s.vis.name(),
+        clamping: s.clamping,
+        gather_points: points - s.volume_points,
+        volume_points: s.volume_points,
+        time_samples: if scene.has_motion() { points } else { 0 },
+        lens_samples: if scene.camera.has_lens() { points } else { 0 },
         effects: effects(scene, cfg.spp),
     })
 }

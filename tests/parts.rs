@@ -238,3 +238,96 @@ fn cli_tiles_prepare_merge_and_refusals() {
     );
     assert!(!d.join("bad.exr").exists());
 }
+
+/// `estimate::measure` runs for every solver (its solve of no pixels included) on a part,
+/// and its figures hold together: the band lies in the part, the memory is the render's
+/// own estimate, and the time is at least the stages it measured.
+#[test]
+fn estimate_measures_a_part_for_every_solver() {
+    let ov = Overrides {
+        width: Some(24),
+        height: Some(40),
+        vpls: Some(300),
+        ..Default::default()
+    };
+    let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
+    for &method in manylight::solver::METHODS {
+        let cfg = render::RenderConfig {
+            settings: small_settings(method),
+            spot: None,
+            backend: fast_backend(),
+            spp: 1,
+            load_vpls: None,
+            load_prep: None,
+            region: Some(partition(24, 40, 1, 2)),
+            target_error: None,
+        };
+        let e = manylight::estimate::measure(&scene, &cfg, 0.25).expect(method.name);
+        // Rows 20..40: 16 rows from row 20 (row 16, the multiple of 16 below the middle,
+        // lies outside the part).
+        assert_eq!(e.pilot.rows, [20, 36], "{}", method.name);
+        assert_eq!((e.pixels, e.pilot.pixels), (24 * 20, 24 * 16));
+        assert_eq!(
+            e.memory_bytes,
+            render::memory_estimate(&scene, &cfg).total(),
+            "{}",
+            method.name
+        );
+        let p = &e.pilot;
+        assert!(
+            e.seconds >= 0.25 + p.set_up_s + p.global_s && e.seconds.is_finite(),
+            "{}: {e:?}",
+            method.name
+        );
+    }
+}
+
+/// `render --estimate` on a task's own command line writes the JSON and nothing else.
+#[test]
+fn cli_estimate_writes_only_its_file() {
+    let d = scratch("estimate_cli");
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let scene = scene.to_str().expect("utf-8 path");
+    let base = ["--width", "20", "--height", "12", "--vpls", "300", "-q"];
+    let mut prep = vec!["prepare", scene, "-o", "prep.bin"];
+    prep.extend_from_slice(&base);
+    let status = manylight()
+        .args(&prep)
+        .current_dir(&d)
+        .status()
+        .expect("run");
+    assert!(status.success());
+    let mut args = vec!["render", scene, "--load-prep", "prep.bin", "--part", "1/2"];
+    args.extend_from_slice(&base);
+    args.extend_from_slice(&["--png", "--stats", "p1.json", "-o", "p1.exr"]);
+    args.extend_from_slice(&["--estimate", "estimate.json"]);
+    let out = manylight()
+        .args(&args)
+        .current_dir(&d)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["p1.exr", "p1.png", "p1.json"] {
+        assert!(!d.join(f).exists(), "{f} written by --estimate");
+    }
+    let text = std::fs::read_to_string(d.join("estimate.json")).expect("estimate");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert_eq!(v["part"], "1/2");
+    assert_eq!(v["pixels"], 20 * 6);
+    // The part has fewer than 16 rows: the pilot is the part itself.
+    assert_eq!(v["pilot"]["rows"], serde_json::json!([6, 12]));
+    assert!(v["memory_bytes"].as_u64().is_some_and(|b| b > 0), "{text}");
+    assert!(v["seconds"].as_f64().is_some_and(|s| s > 0.0), "{text}");
+    // The figures a batch script reads with sed: one per line at the top level.
+    for key in ["memory_bytes", "peak_rss_bytes", "seconds"] {
+        let n = text
+            .lines()
+            .filter(|l| l.starts_with(&format!("  \"{key}\": ")))
+            .count();
+        assert_eq!(n, 1, "{key} in {text}");
+    }
+}

@@ -64,11 +64,21 @@ fn target_error(flag: Option<f64>) -> Result<Option<f64>> {
     }
 }
 
+/// What a [`RenderJob`] produces.
+enum Target {
+    /// The image (`--out`) and the other outputs asked for.
+    Image(PathBuf),
+    /// Only the measurement of `--estimate` (`-`: standard output).
+    Estimate(PathBuf),
+}
+
 /// A render ready to run: everything checked, every output declared.
 pub struct RenderJob<'a> {
     args: &'a RenderArgs,
-    /// When the command started (the provenance's start time).
+    /// When the command started (the provenance's start time), and its monotonic twin.
     start: std::time::SystemTime,
+    started: std::time::Instant,
+    target: Target,
     scene: Scene,
     cfg: RenderConfig,
     /// `(K, N)` of `--part K/N`.
@@ -83,7 +93,16 @@ impl<'a> RenderJob<'a> {
     /// Loads the scene and validates the arguments against it; refuses outputs that
     /// clash with an input or with each other before anything is rendered.
     pub fn new(a: &'a RenderArgs) -> Result<RenderJob<'a>> {
-        let start = std::time::SystemTime::now();
+        let (start, started) = (std::time::SystemTime::now(), std::time::Instant::now());
+        let target = match (&a.estimate, &a.out) {
+            (Some(e), _) => Target::Estimate(e.clone()),
+            (None, Some(out)) => Target::Image(out.clone()),
+            (None, None) => {
+                return Err(Error::Usage(
+                    "give --out OUT.exr, or --estimate FILE.json to measure instead".into(),
+                ))
+            }
+        };
         if !a.exposure.is_finite() {
             return Err(Error::Usage("--exposure must be finite".into()));
         }
@@ -126,24 +145,34 @@ impl<'a> RenderJob<'a> {
             region: part.map(|(k, n)| crate::part::partition(w, h, k, n)),
             target_error: target_error(a.target_error)?,
         };
-        let png = a
-            .png
-            .as_ref()
-            .map(|p| p.clone().unwrap_or_else(|| a.out.with_extension("png")));
+        let png = match &target {
+            Target::Image(out) => a
+                .png
+                .as_ref()
+                .map(|p| p.clone().unwrap_or_else(|| out.with_extension("png"))),
+            Target::Estimate(_) => None,
+        };
         let mut files = Outputs::new();
         files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
         files.inputs(a.load_vpls.iter().chain(&a.load_prep).map(PathBuf::as_path))?;
-        files.declare(&a.out, Kind::Exr)?;
-        for (p, kind) in [
-            (png.as_ref(), Kind::Png),
-            (a.cut_image.as_ref(), Kind::Png),
-            (a.bound_image.as_ref(), Kind::Exr),
-            (a.save_vpls.as_ref(), Kind::Vpl),
-            (stats_file(&a.stats), Kind::Json),
-        ] {
-            if let Some(p) = p {
-                files.declare(p, kind)?;
+        match &target {
+            Target::Image(out) => {
+                files.declare(out, Kind::Exr)?;
+                for (p, kind) in [
+                    (png.as_ref(), Kind::Png),
+                    (a.cut_image.as_ref(), Kind::Png),
+                    (a.bound_image.as_ref(), Kind::Exr),
+                    (a.save_vpls.as_ref(), Kind::Vpl),
+                    (stats_file(&a.stats), Kind::Json),
+                ] {
+                    if let Some(p) = p {
+                        files.declare(p, kind)?;
+                    }
+                }
             }
+            // The only output of a measurement.
+            Target::Estimate(e) if e.as_os_str() != "-" => files.declare(e, Kind::Json)?,
+            Target::Estimate(_) => {}
         }
         let paths: Vec<&std::path::Path> = scene
             .inputs
@@ -157,6 +186,8 @@ impl<'a> RenderJob<'a> {
             inputs,
             args: a,
             start,
+            started,
+            target,
             scene,
             cfg,
             part,
@@ -168,9 +199,16 @@ impl<'a> RenderJob<'a> {
     /// Renders, stages every output and commits them together; prints the stats JSON
     /// for `--stats -` and the summary line unless quiet.
     pub fn run(mut self) -> Result<()> {
+        let out_path = match &self.target {
+            Target::Image(p) => p.clone(),
+            Target::Estimate(p) => {
+                let p = p.clone();
+                return self.estimate(&p);
+            }
+        };
         let (a, scene) = (self.args, &self.scene);
         if let (Some((k, n)), false) = (self.part, a.force) {
-            if self.up_to_date() {
+            if self.up_to_date(&out_path) {
                 // Shown in batch jobs even when quiet: a log must say why a part did nothing.
                 let level = if std::env::var_os("SLURM_JOB_ID").is_some() {
                     log::Level::Warn
@@ -180,7 +218,7 @@ impl<'a> RenderJob<'a> {
                 log::log!(
                     level,
                     "part {k}/{n} is up to date in {} (same inputs and settings); skipped (--force renders it again)",
-                    a.out.display()
+                    out_path.display()
                 );
                 return Ok(());
             }
@@ -197,7 +235,7 @@ impl<'a> RenderJob<'a> {
         let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone(), provenance);
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
-        film::stage_exr(files, &a.out, &out.film, &meta)?;
+        film::stage_exr(files, &out_path, &out.film, &meta)?;
         if let Some(path) = &self.png {
             film::stage_png(files, path, &out.film, a.exposure)?;
         }
@@ -233,7 +271,7 @@ impl<'a> RenderJob<'a> {
         if let (Some(text), None) = (&stats, stats_file(&a.stats)) {
             outln!("{text}");
         }
-        log::info!("{}", report.summary(&a.out));
+        log::info!("{}", report.summary(&out_path));
         let t = &out.time;
         log::debug!(
             "timings: backend build {:.3} s, VPLs {:.3} s, gather {:.3} s, solve {:.3} s, total {:.3} s",
@@ -300,8 +338,8 @@ impl RenderJob<'_> {
 
     /// Whether OUT is a part made by a render asking for the same as this one from the
     /// same inputs (its request hash and its part number match).
-    fn up_to_date(&self) -> bool {
-        let Ok(meta) = film::read_exr_metadata(&self.args.out) else {
+    fn up_to_date(&self, out: &std::path::Path) -> bool {
+        let Ok(meta) = film::read_exr_metadata(out) else {
             return false;
         };
         let get = |k: &str| meta.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str());
@@ -311,6 +349,67 @@ impl RenderJob<'_> {
                 get(crate::part::keys::K) == Some(k.as_str())
                     && get(crate::part::keys::N) == Some(n.as_str())
             })
+    }
+}
+
+/// The `--estimate` file: what was measured, and the figures at its top level.
+#[derive(serde::Serialize)]
+struct EstimateFile<'a> {
+    /// Raised when a key changes meaning or goes.
+    version: u32,
+    scene: String,
+    method: &'static str,
+    part: Option<&'a str>,
+    #[serde(flatten)]
+    estimate: &'a crate::estimate::Estimate,
+}
+
+impl RenderJob<'_> {
+    /// `--estimate`: measures this render ([`crate::estimate`]) and writes the JSON to
+    /// `path` (`-`: standard output); logs a one-line summary.
+    fn estimate(mut self, path: &std::path::Path) -> Result<()> {
+        let start_s = self.started.elapsed().as_secs_f64();
+        let e = crate::estimate::measure(&self.scene, &self.cfg, start_s)?;
+        let file = EstimateFile {
+            version: 1,
+            scene: self.scene.path.display().to_string(),
+            method: self.cfg.settings.method().name,
+            part: self.args.part.as_deref(),
+            estimate: &e,
+        };
+        // One figure per line (`  "seconds": 12.5,`), for batch scripts that read it
+        // with sed.
+        let text = serde_json::to_string_pretty(&file)
+            .map_err(|e| Error::Usage(format!("internal: estimate JSON: {e}")))?;
+        match (path.as_os_str() != "-").then_some(path) {
+            Some(p) => {
+                self.files.stage(p, |w| {
+                    std::io::Write::write_all(w, format!("{text}\n").as_bytes()).map_err(Into::into)
+                })?;
+                self.files.commit()?;
+            }
+            None => outln!("{text}"),
+        }
+        log::info!(
+            "estimate: {} of memory (pilot peak {}), {:.1} s on {} threads ({} pixels; pilot rows {}..{})",
+            crate::memory::human(e.memory_bytes),
+            e.peak_rss_bytes.map_or("unknown".into(), crate::memory::human),
+            e.seconds,
+            e.threads,
+            e.pixels,
+            e.pilot.rows[0],
+            e.pilot.rows[1],
+        );
+        let p = &e.pilot;
+        log::debug!(
+            "estimate: start {:.3} s, set-up {:.3} s, solve of no pixels {:.3} s, of {} pixels {:.3} s",
+            p.start_s,
+            p.set_up_s,
+            p.global_s,
+            p.pixels,
+            p.solve_s
+        );
+        Ok(())
     }
 }
 
