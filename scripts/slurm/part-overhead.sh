@@ -21,7 +21,9 @@ for m in ${METHODS:-brute lightcuts mrcs lightslice}; do
   vpls=${VPLS:-100000}; [ "$m" = brute ] && vpls=${BRUTE_VPLS:-5000}
   opts=(--width "$size" --height "$size" --vpls "$vpls")
   one=$(cpu "$bin" --threads 1 render "$scene" "${opts[@]}" --method "$m" -q -o "$work/one.exr")
-  parts=0; tprep=$(cpu "$bin" --threads 1 prepare "$scene" "${opts[@]}" ${PREP_OPTS:---light-tree} -q -o "$work/prep.bin")
+  parts=0
+  # shellcheck disable=SC2086  # PREP_OPTS is an option list
+  tprep=$(cpu "$bin" --threads 1 prepare "$scene" "${opts[@]}" ${PREP_OPTS:---light-tree} -q -o "$work/prep.bin")
   for ((k = 0; k < n; k++)); do
     t=$(cpu "$bin" --threads 1 render "$scene" "${opts[@]}" --method "$m" --part "$k/$n" -q -o "$work/a$k.exr")
     parts=$(echo "$parts + $t" | bc)

@@ -5,8 +5,10 @@
 #   sbatch --export=ALL,PARTS=4 --array=2,3 render-array.sbatch ...   (only parts 2 and 3)
 #
 # writes OUT_DIR/part_K.exr; a part already there from the same inputs and settings is
-# skipped (render --part without --force). Merge with merge.sbatch (submit-parts.sh chains
-# prepare → array → merge). Environment:
+# skipped (render --part without --force); on SIGTERM (scancel, time limit) the task ends
+# with exit code 143 and leaves no part file. Merge with merge.sbatch (submit-parts.sh
+# chains prepare → array → merge, and gives the tasks --mem and --time measured by a
+# pilot part; submitted by hand, give them on the sbatch line). Environment:
 #   PARTS      the image's part count (default: the array's size, for an array 0..N-1)
 #   MANYLIGHT  the binary (default: manylight on PATH)
 #   PREP       a `manylight prepare` file to reuse (render --load-prep)

@@ -3,11 +3,15 @@
 # starts munged, slurmctld and slurmd on localhost with a minimal slurm.conf of its own
 # (SLURM_CONF in a temporary directory, ports 16817/16818; /etc/slurm is not touched),
 # submits prepare → 4-task array render of the Cornell box → merge, waits (bounded),
-# checks that the merged image is bit-identical to a single-process render (`manylight
-# diff --exact`); then makes one part fail and checks that the merge names it and prints
-# the command that resubmits it alone, that the resubmission completes the image bit for
-# bit, and that resubmitting the whole array skips every finished part; runs a 2-line
-# sweep through lines-array.sbatch, and stops the daemons it started.
+# checks that the tasks asked for the --mem and --time the prepare job's measurement gave
+# and that the merged image is bit-identical to a single-process render (`manylight diff
+# --exact`); then makes one part fail and checks that the merge names it and prints the
+# command that resubmits it alone, that the resubmission completes the image bit for bit,
+# and that resubmitting the whole array skips every finished part; then scancels a part
+# while it holds its staged output (a test hook keeps the task there) and checks that
+# it ended by SIGTERM (exit 143) leaving no image or temporary, and that the
+# resubmission (with TIME= overriding the measured time) completes the image again;
+# runs a 2-line sweep through lines-array.sbatch, and stops the daemons it started.
 #
 #   scripts/slurm/test-local.sh            (builds target/release/manylight if needed)
 #   TIMEOUT=300 METHOD=mrcs scripts/slurm/test-local.sh
@@ -108,8 +112,10 @@ log "cluster up after $(($(date +%s) - start)) s: $(sinfo -h -o '%N %c CPUs %m M
 
 scene=$repo/scenes/cornell_mcguire/scene.toml
 opts=(--width 48 --height 32 --vpls 2000 --method "$method")
+mkdir -p "$work/out"
 merge_job=$(MANYLIGHT=$bin SBATCH_ARGS="--export=ALL,MANYLIGHT=$bin" \
-  "$repo/scripts/slurm/submit-parts.sh" 4 "$scene" "$work/out" "${opts[@]}")
+  "$repo/scripts/slurm/submit-parts.sh" 4 "$scene" "$work/out" "${opts[@]}" 2>"$work/out/submit.txt") \
+  || { cat "$work/out/submit.txt" >&2; exit 1; }
 # Finished jobs leave squeue; wait until the merge job has.
 while squeue -h -j "$merge_job" 2>/dev/null | grep -q .; do
   if [ "$(date +%s)" -ge "$deadline" ]; then
@@ -121,6 +127,16 @@ if [ ! -s "$work/out/merged.exr" ]; then
   log "no merged image; job logs:"; tail -n 5 "$work"/out/*.out >&2 || true; exit 1
 fi
 log "jobs done after $(($(date +%s) - start)) s"
+# The tasks asked for what the measurement of part 2/4 gave, and the script said why.
+request=$(grep "each task requests" "$work/out/submit.txt") || { cat "$work/out/submit.txt" >&2; exit 1; }
+log "${request#submit-parts: }"
+mem=$(sed -n 's/.*requests --mem=\([0-9]*\)M --time=\([0-9]*\) .*/\1/p' <<<"$request")
+{ [ -n "$mem" ] && [ "$mem" -gt 256 ]; } || { log "no measured --mem in: $request"; exit 1; }
+grep -q '"part": "2/4"' "$work/out/estimate.json" || { log "part 2/4 not measured"; cat "$work/out/estimate.json" >&2; exit 1; }
+array_job=$(sed -n 's/.*array \([0-9]*\) .*/\1/p' "$work/out/submit.txt")
+job=$(scontrol show job "${array_job}_0")
+{ grep -q "TimeLimit=00:10:00" <<<"$job" && grep -q "MinMemoryNode=${mem}M" <<<"$job"; } \
+  || { log "part 0 did not request --mem=${mem}M --time=10:"; echo "$job" >&2; exit 1; }
 
 "$bin" render "$scene" "${opts[@]}" --quiet --out "$work/single.exr"
 "$bin" diff --exact "$work/out/merged.exr" "$work/single.exr"
@@ -152,6 +168,8 @@ cmd=$(sed -n 's/.*resubmit them (and this merge) with: //p' "$mlog")
 rmdir "$fail/part_2.exr"
 merge_job=$(cd "$fail" && eval "$cmd" 2>"$fail/resubmit.txt")
 grep -q "(2)" "$fail/resubmit.txt" || { log "the resubmission was not part 2 alone:"; cat "$fail/resubmit.txt" >&2; exit 1; }
+# It reused the measurement instead of preparing again.
+! grep -q "preparing and measuring" "$fail/resubmit.txt" || { log "the resubmission measured again"; exit 1; }
 wait_job "$merge_job"
 "$bin" diff --exact "$fail/merged.exr" "$work/single.exr"
 # The whole array again: every part is already there, so every task skips it.
@@ -162,6 +180,34 @@ skipped=$(grep -l "up to date" "$fail"/manylight-part-"$array_job"_*.out 2>/dev/
 [ "$skipped" = 4 ] || { log "$skipped of 4 parts skipped on resubmission"; tail -n 3 "$fail"/manylight-part-"$array_job"_*.out >&2 || true; exit 1; }
 "$bin" diff --exact "$fail/merged.exr" "$work/single.exr"
 log "failed part named, resubmitted alone and merged bit-identically; a full resubmission skipped all 4 parts ($(($(date +%s) - t_fail)) s)"
+
+# scancel of a running part. Part 1 again, alone, with the test hook that holds each
+# staged output (written in full to a temporary, not yet renamed into place) for 60 s: the
+# task is cancelled while its image exists only as that temporary. Slurm sends SIGTERM;
+# the task must exit 143 (128 + 15) leaving neither part_1.exr nor a temporary.
+t_cancel=$(date +%s)
+rm "$fail/part_1.exr" "$fail/part_1.json"
+cancel_job=$(sbatch --parsable --chdir="$fail" --array=1 \
+  --export="ALL,MANYLIGHT=$bin,PREP=$fail/prep.bin,PARTS=4,MANYLIGHT_TEST_STAGE_DELAY_MS=60000" \
+  "$repo/scripts/slurm/render-array.sbatch" "$scene" "$fail" "${opts[@]}")
+clog=$fail/manylight-part-${cancel_job}_1.out
+until grep -q "test: staged .*part_1.exr" "$clog" 2>/dev/null; do
+  if [ "$(date +%s)" -ge "$deadline" ]; then log "part 1 never staged its image"; cat "$clog" >&2 || true; exit 1; fi
+  sleep 0.2
+done
+scancel "$cancel_job"
+wait_job "$cancel_job"
+job=$(scontrol show job "${cancel_job}_1")
+{ grep -q "JobState=CANCELLED" <<<"$job" && grep -q "ExitCode=143:0" <<<"$job"; } \
+  || { log "the cancelled task did not end by SIGTERM (exit 143):"; echo "$job" >&2; cat "$clog" >&2; exit 1; }
+grep -q "interrupted by SIGTERM" "$clog" || { log "no SIGTERM line in the task's log:"; cat "$clog" >&2; exit 1; }
+left=$(find "$fail" -maxdepth 1 \( -name 'part_1.*' -o -name '.manylight-*' \) -print)
+[ -z "$left" ] || { log "the cancelled part left: $left"; exit 1; }
+merge_job=$(cd "$fail" && ARRAY=1 TIME=15 bash "$fail/resubmit.sh" 2>"$fail/resubmit.txt")
+grep -q -- "--time=15 .*--time from TIME" "$fail/resubmit.txt" || { log "TIME= did not override:"; cat "$fail/resubmit.txt" >&2; exit 1; }
+wait_job "$merge_job"
+"$bin" diff --exact "$fail/merged.exr" "$work/single.exr"
+log "scancel of a part with its output staged: exit 143, nothing left; its resubmission merged bit-identically ($(($(date +%s) - t_cancel)) s)"
 
 # The sweep pattern: a 2-line list through lines-array.sbatch.
 printf '%s\n' \
