@@ -173,6 +173,11 @@ pub struct RenderArgs {
     /// bounds, summed over the RGB channels) as an EXR (lightcuts and mdlc).
     #[arg(long, value_name = "FILE.exr")]
     pub bound_image: Option<PathBuf>,
+    /// Extra layers in OUT, comma-separated: cut, bound (the methods that report them, as
+    /// --cut-image and --bound-image), albedo, normal, depth; channels and meanings in
+    /// docs/cli.md.
+    #[arg(long, value_name = "LIST")]
+    pub aovs: Option<String>,
     /// With --part: render even when OUT already holds this part, made from the same
     /// inputs (equal SHA-256 digests) with the same settings (by default it is skipped).
     #[arg(long)]

@@ -12,20 +12,18 @@
 
 pub mod flip;
 pub mod metrics;
+mod openexr;
 pub mod ssim;
 
+pub use openexr::{
+    exr_dimensions, read_exr, read_exr_info, read_exr_layers, read_exr_metadata, stage_exr,
+    stage_exr_image, write_exr, write_exr_image, Channel, ExrImage, ExrInfo, Window,
+    MAX_READ_PIXELS,
+};
+
 use crate::output::{Kind, Outputs, WriteError};
-use std::collections::HashSet;
-use std::fs;
 use std::path::Path;
 
-use exr::meta::attribute::{AttributeValue, Chromaticities, Text};
-use exr::meta::header::standard_names;
-use exr::prelude::traits::*;
-use exr::prelude::{
-    Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, MetaData,
-    SpecificChannels, Vec2,
-};
 use glam::{DVec3, Vec3};
 
 /// Linear RGB image, row-major, top row first: pixel (x, y) is `pixels[y * width + x]`.
@@ -163,223 +161,6 @@ fn check_film_shape(path: &Path, film: &Film) -> Result<(), FilmError> {
         ));
     }
     Ok(())
-}
-
-/// Rec. 709 primaries and D65 white: the colour space of every [`Film`].
-const REC709: Chromaticities = Chromaticities {
-    red: Vec2(0.64, 0.33),
-    green: Vec2(0.30, 0.60),
-    blue: Vec2(0.15, 0.06),
-    white: Vec2(0.3127, 0.3290),
-};
-
-/// Writes `film` as a single-part scanline OpenEXR file: channels R, G, B as 32-bit floats,
-/// ZIP compression (16 scanlines per block, lossless, readable by every OpenEXR tool), display
-/// window = data window at the origin, Rec. 709 `chromaticities`, `software` = manylight and
-/// its version. Each `(name, value)` of `metadata` becomes a `string` header attribute
-/// (value stored as UTF-8 bytes).
-///
-/// Names must be 1–255 bytes without NUL, unique, and not a standard OpenEXR attribute name
-/// (`owner`, `comments`, `compression`, …): those are rejected with [`FilmError::Metadata`]
-/// instead of writing a header that standard readers would misparse. Names over 31 bytes set
-/// the file's "long names" flag, which OpenEXR 1.x readers refuse; prefer short names.
-///
-/// Staged in `out` (see [`crate::output`]); a film holding NaN or Inf is refused.
-pub fn stage_exr(
-    out: &mut Outputs,
-    path: &Path,
-    film: &Film,
-    metadata: &[(String, String)],
-) -> Result<(), FilmError> {
-    check_film(path, film)?;
-
-    let mut attributes = LayerAttributes {
-        software_name: Some(text_from_utf8(concat!(
-            "manylight ",
-            env!("CARGO_PKG_VERSION")
-        ))),
-        ..LayerAttributes::default()
-    };
-    let mut seen = HashSet::new();
-    for (name, value) in metadata {
-        let bad = |reason: &str| FilmError::Metadata {
-            path: path.to_path_buf(),
-            name: name.clone(),
-            reason: reason.to_string(),
-        };
-        if name.is_empty() || name.len() > 255 || name.contains('\0') {
-            return Err(bad("name must be 1 to 255 bytes without NUL"));
-        }
-        if standard_names::ALL.contains(&name.as_bytes()) {
-            return Err(bad("name is a standard OpenEXR attribute"));
-        }
-        if !seen.insert(name.as_str()) {
-            return Err(bad("name given twice"));
-        }
-        attributes.other.insert(
-            text_from_utf8(name),
-            AttributeValue::Text(text_from_utf8(value)),
-        );
-    }
-
-    let encoding = Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
-    let width = film.width;
-    let pixels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-        let p = film.pixels[pos.y() * width + pos.x()];
-        (p.x, p.y, p.z)
-    });
-    let layer = Layer::new((film.width, film.height), attributes, encoding, pixels);
-    let mut image = Image::from_layer(layer);
-    image.attributes.chromaticities = Some(REC709);
-
-    out.stage(path, |w| {
-        image.write().to_buffered(w).map_err(WriteError::from)
-    })
-}
-
-/// [`stage_exr`] as a run of its own: one output, committed at once.
-pub fn write_exr(path: &Path, film: &Film, metadata: &[(String, String)]) -> Result<(), FilmError> {
-    let mut out = Outputs::new();
-    out.declare(path, Kind::Exr)?;
-    stage_exr(&mut out, path, film, metadata)?;
-    out.commit()
-}
-
-/// `Text` holding the UTF-8 bytes of `s`. `Text::from(&str)` would panic on characters above
-/// U+00FF (it stores one byte per char, Latin-1 style), so we pass the bytes through instead.
-fn text_from_utf8(s: &str) -> Text {
-    Text::from_slice_unchecked(s.as_bytes())
-}
-
-fn text_to_string(text: &Text) -> String {
-    String::from_utf8_lossy(text.bytes()).into_owned()
-}
-
-/// Largest image [`read_exr`] accepts (16384²), so a corrupt header cannot demand terabytes.
-pub const MAX_READ_PIXELS: usize = 1 << 28;
-
-/// Reads the first layer of an OpenEXR file into a [`Film`]. Channels `R`, `G` and `B` are
-/// required (f16, f32 or u32 samples, converted to f32); other channels, such as `A`, are
-/// ignored. Pixel (0, 0) is the top-left corner of the layer's data window; the display
-/// window is not applied. Deep, tiled, mip-mapped (largest level) and multi-part files are
-/// accepted as long as the first part has R, G, B.
-pub fn read_exr(path: &Path) -> Result<Film, FilmError> {
-    let exr_err = |source| FilmError::Exr {
-        path: path.to_path_buf(),
-        source,
-    };
-
-    // Check the first header ourselves: the crate's own message for a missing channel does not
-    // say which one, and it would silently pick a later layer.
-    let meta = read_meta(path)?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| FilmError::invalid(path, "no header"))?;
-    if header.deep {
-        return Err(FilmError::invalid(path, "deep images are not supported"));
-    }
-    let names: Vec<String> = header
-        .channels
-        .list
-        .iter()
-        .map(|c| text_to_string(&c.name))
-        .collect();
-    let (w, h) = (header.layer_size.width(), header.layer_size.height());
-    // The film is allocated from the header before any pixel is read, so a tiny corrupt
-    // file could demand gigabytes. No OpenEXR compression packs three channels of even
-    // f16 samples (6 bytes a pixel) into less than 1/1032 of their size (deflate's limit),
-    // so more than 1024 pixels per byte of file cannot be a real image.
-    let file_len = fs::metadata(path).map_or(u64::MAX, |m| m.len());
-    let plausible = |n: usize| n <= MAX_READ_PIXELS && (n as u64) <= file_len.saturating_mul(1024);
-    if w.checked_mul(h).is_none_or(|n| !plausible(n)) {
-        return Err(FilmError::invalid(
-            path,
-            format!("{w}×{h} pixels is implausibly large"),
-        ));
-    }
-    for required in ["R", "G", "B"] {
-        if !names.iter().any(|n| n == required) {
-            return Err(FilmError::MissingChannel {
-                path: path.to_path_buf(),
-                missing: required.to_string(),
-                found: names.join(", "),
-            });
-        }
-    }
-
-    let image = exr::prelude::read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .specific_channels()
-        .required("R")
-        .required("G")
-        .required("B")
-        .collect_pixels(
-            |size: Vec2<usize>, _| Film::new(size.width(), size.height()),
-            |film: &mut Film, pos: Vec2<usize>, (r, g, b): (f32, f32, f32)| {
-                let width = film.width;
-                film.pixels[pos.y() * width + pos.x()] = Vec3::new(r, g, b);
-            },
-        )
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(exr_err)?;
-    Ok(image.layer_data.channel_data.pixels)
-}
-
-/// Width and height of the first layer of an OpenEXR file, from its header only (so a
-/// caller can check memory before [`read_exr`] allocates the pixels).
-pub fn exr_dimensions(path: &Path) -> Result<(usize, usize), FilmError> {
-    let meta = read_meta(path)?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| FilmError::invalid(path, "no header"))?;
-    Ok((header.layer_size.width(), header.layer_size.height()))
-}
-
-/// Reads only the headers; a missing file is an I/O error, anything else an EXR error.
-fn read_meta(path: &Path) -> Result<MetaData, FilmError> {
-    // Open the file ourselves so "not found" arrives as an io::Error with its kind intact.
-    crate::input::regular_file(path).map_err(|r| match r {
-        crate::input::Refusal::Io(e) => FilmError::io(path, "open", e),
-        not_regular => FilmError::invalid(path, not_regular.to_string()),
-    })?;
-    let file = fs::File::open(path).map_err(|e| FilmError::io(path, "open", e))?;
-    MetaData::read_from_unbuffered(file, false).map_err(|source| FilmError::Exr {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-/// The custom `string` attributes of the first header, as written by [`write_exr`], sorted by
-/// name (the header does not keep the order they were given in). Standard attributes such as
-/// `software` and non-string custom attributes are not included. Bytes that are not UTF-8 are
-/// replaced with U+FFFD.
-pub fn read_exr_metadata(path: &Path) -> Result<Vec<(String, String)>, FilmError> {
-    let meta = read_meta(path)?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| FilmError::invalid(path, "no header"))?;
-    let mut out: Vec<(String, String)> = header
-        .own_attributes
-        .other
-        .iter()
-        .chain(header.shared_attributes.other.iter())
-        .filter_map(|(name, value)| match value {
-            AttributeValue::Text(text) => Some((text_to_string(name), text_to_string(text))),
-            _ => None,
-        })
-        .collect();
-    out.sort();
-    Ok(out)
 }
 
 /// Writes `film` as an 8-bit sRGB PNG (RGB, no alpha): each channel is multiplied by

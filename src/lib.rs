@@ -16,6 +16,8 @@
 //! share [`solver::cut`], the matrix methods [`solver::matrix`]. [`app`] holds the
 //! commands behind the binary's subcommands.
 //!
+//! [`aov`] adds auxiliary layers (cut size, error bound, albedo, normal, depth) to the EXR.
+//!
 //! [`part`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
 //! arrays: `scripts/slurm/`); [`mod@reference`] is an independent path tracer; [`memory`]
 //! refuses renders that cannot fit before they allocate.
@@ -67,6 +69,7 @@
 //!   motion blur by tracing each camera sample at its own shutter time ([`gather`],
 //!   [`visibility::motion`], [`scene::motion`]).
 
+pub mod aov;
 pub mod app;
 pub mod bench;
 pub mod cli;

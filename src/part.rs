@@ -3,6 +3,12 @@
 //! are and what made them, and [`merge`], which assembles the parts and refuses any that
 //! do not belong together.
 //!
+//! A partial EXR is a standard one: its display window is the whole image and its data
+//! window the part's region at its place, so OpenEXR tools show it where it belongs; the
+//! `manylight.part.*` attributes say which part it is. [`merge`] also accepts the earlier
+//! layout (data window = display window = the region, at the origin), placed by those
+//! attributes alone. Auxiliary layers ([`crate::aov`]) are merged like the image.
+//!
 //! Why the parts are bit-identical to a single render: gather points and every solver's
 //! random streams are keyed by (seed, pixel, sample) or by global indices,
 //! never by the thread or the part. Each task computes the same global state as the
@@ -202,6 +208,8 @@ struct Part {
     n: usize,
     full: (usize, usize),
     region: Region,
+    /// Channels besides R, G, B (auxiliary layers), sorted.
+    extra: Vec<String>,
 }
 
 fn get<'a>(meta: &'a [(String, String)], name: &str) -> Option<&'a str> {
@@ -253,21 +261,60 @@ fn read_part(path: &Path) -> Result<Part> {
             "part {k}/{n}, region {region_text} of a {w}x{h} image"
         )));
     }
+    let region = Region { x0, y0, x1, y1 };
+    // The data window: the region at its place in the whole image, or (the earlier
+    // layout) the region alone at the origin.
+    let info = film::read_exr_info(path)?;
+    let size = (region.width(), region.height());
+    let origin = (x0 as i64, y0 as i64);
+    let placed = info.display == full && info.data_origin == origin;
+    let alone = info.display == size && info.data_origin == (0, 0);
+    if info.data_size != size || !(placed || alone) {
+        let (ox, oy) = info.data_origin;
+        let (dw, dh) = info.data_size;
+        return Err(Error::input(
+            path,
+            None,
+            format!(
+                "its data window ({dw}x{dh} at {ox},{oy} of a {}x{} display window) is not \
+                 its region {region_text} of a {w}x{h} image",
+                info.display.0, info.display.1
+            ),
+        ));
+    }
+    let mut extra: Vec<String> = info
+        .channels
+        .into_iter()
+        .filter(|c| !["R", "G", "B"].contains(&c.as_str()))
+        .collect();
+    extra.sort();
     Ok(Part {
         path: path.to_path_buf(),
         meta,
         k,
         n,
         full,
-        region: Region { x0, y0, x1, y1 },
+        region,
+        extra,
     })
+}
+
+/// An image assembled from its parts ([`merge`]).
+#[derive(Debug)]
+pub struct Merged {
+    pub film: Film,
+    /// The auxiliary channels the parts hold, assembled alike, sorted by name.
+    pub channels: Vec<film::Channel>,
+    /// The metadata the parts share (without what differs from part to part).
+    pub metadata: Vec<(String, String)>,
 }
 
 /// Reads the partial images `parts`, checks that they are exactly the `N` parts of one
 /// render (same scene, seed, method, settings and VPL set; each part's region the one
 /// [`partition`] gives it; no part twice, none missing) and returns the assembled film
-/// with the metadata the parts share. Errors name the offending file.
-pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
+/// with its auxiliary channels (every part must hold the same ones) and the metadata the
+/// parts share. Errors name the offending file.
+pub fn merge(parts: &[PathBuf]) -> Result<Merged> {
     let first = parts
         .first()
         .ok_or_else(|| Error::Usage("merge: no parts given".into()))?;
@@ -301,6 +348,20 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
                     show(b)
                 )));
             }
+        }
+        if p.extra != p0.extra {
+            let show = |c: &[String]| {
+                if c.is_empty() {
+                    "none".to_string()
+                } else {
+                    c.join(", ")
+                }
+            };
+            return Err(clash(format!(
+                "its extra channels are {}, not {}",
+                show(&p.extra),
+                show(&p0.extra)
+            )));
         }
     }
     let (n, (w, h)) = (p0.n, p0.full);
@@ -343,8 +404,16 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
         )));
     }
     let mut out = Film::new(w, h);
+    let mut channels: Vec<film::Channel> = p0
+        .extra
+        .iter()
+        .map(|name| film::Channel {
+            name: name.clone(),
+            values: vec![0.0; w * h],
+        })
+        .collect();
     for p in &parts {
-        let f = film::read_exr(&p.path)?;
+        let (f, mut extra) = film::read_exr_layers(&p.path)?;
         // A NaN or infinite pixel of one part would pass silently into the merged image.
         let bad = f.count_nonfinite();
         if bad > 0 {
@@ -353,6 +422,24 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
                 None,
                 format!("{bad} pixels are NaN or infinite; refusing to merge"),
             ));
+        }
+        // Auxiliary channels may hold infinities (depth where nothing is hit), not NaN.
+        extra.sort_by(|a, b| a.name.cmp(&b.name));
+        if !extra.iter().map(|c| &c.name).eq(p.extra.iter()) {
+            return Err(Error::input(&p.path, None, "changed while it was merged"));
+        }
+        for c in &extra {
+            let bad = c.values.iter().filter(|v| v.is_nan()).count();
+            if bad > 0 {
+                return Err(Error::input(
+                    &p.path,
+                    None,
+                    format!(
+                        "{bad} values of channel `{}` are NaN; refusing to merge",
+                        c.name
+                    ),
+                ));
+            }
         }
         let r = p.region;
         if (f.width, f.height) != (r.width(), r.height()) {
@@ -371,17 +458,25 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Film, Vec<(String, String)>)> {
         }
         for y in 0..r.height() {
             let dst = (r.y0 + y) * w + r.x0;
-            out.pixels[dst..dst + r.width()]
-                .copy_from_slice(&f.pixels[y * f.width..(y + 1) * f.width]);
+            let src = y * f.width..(y + 1) * f.width;
+            out.pixels[dst..dst + r.width()].copy_from_slice(&f.pixels[src.clone()]);
+            // The header listed these channels, and read_exr_layers checked their sizes.
+            for (to, from) in channels.iter_mut().zip(&extra) {
+                to.values[dst..dst + r.width()].copy_from_slice(&from.values[src.clone()]);
+            }
         }
     }
-    let meta = p0
+    let metadata = p0
         .meta
         .iter()
         .filter(|(k, _)| !PER_PART.contains(&k.as_str()))
         .cloned()
         .collect();
-    Ok((out, meta))
+    Ok(Merged {
+        film: out,
+        channels,
+        metadata,
+    })
 }
 
 #[cfg(test)]

@@ -32,6 +32,9 @@ pub struct RenderConfig {
     pub region: Option<crate::part::Region>,
     /// Choose the method's knob for this mean relative error ([`crate::target`]).
     pub target_error: Option<f64>,
+    /// Auxiliary layers to compute ([`crate::aov`]); those describing the method's work
+    /// need a method that reports them ([`Settings::images`]).
+    pub aovs: Vec<crate::aov::Aov>,
 }
 
 impl RenderConfig {
@@ -55,6 +58,8 @@ pub struct Timings {
 /// The result of a render.
 pub struct RenderOutput {
     pub film: Film,
+    /// The channels of [`RenderConfig::aovs`], over the film's pixels.
+    pub aovs: Vec<crate::film::Channel>,
     /// The settings rendered with: the configuration's, or the pilot's choice.
     pub settings: Box<dyn Settings>,
     /// What `--target-error`'s pilot found.
@@ -197,8 +202,18 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
         trees.as_ref(),
         progress,
     );
+    let aovs = crate::aov::render(
+        &cfg.aovs,
+        scene,
+        vis.as_ref(),
+        &gather,
+        &solver.images,
+        cfg.region,
+    )
+    .map_err(|e| crate::error::Error::Usage(format!("--aovs: {e}")))?;
     Ok(RenderOutput {
         film,
+        aovs,
         settings,
         pilot,
         lights,
@@ -274,6 +289,11 @@ pub fn memory_estimate(scene: &Scene, cfg: &RenderConfig) -> crate::memory::Esti
         vpls,
         cfg.settings.as_ref(),
     ));
+    // Each auxiliary channel, and its copy written out.
+    let channels: usize = cfg.aovs.iter().map(|a| a.channels().len()).sum();
+    if channels > 0 {
+        e.add("AOVs", pixels.saturating_mul(8 * channels as u64));
+    }
     // A loaded file is read whole before it is decoded.
     if let Some(p) = cfg.load_vpls.as_ref().or(cfg.load_prep.as_ref()) {
         e.add("VPL file", std::fs::metadata(p).map_or(0, |m| m.len()));

@@ -1,6 +1,7 @@
 //! The integration suite: one binary (faster to link), one module per topic.
 
 mod analytic;
+mod aovs;
 mod backends;
 mod bad_input;
 mod cli;

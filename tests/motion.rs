@@ -178,6 +178,7 @@ fn config(method: &'static Method, backend: BackendKind, spp: usize) -> RenderCo
         load_prep: None,
         region: None,
         target_error: None,
+        aovs: Vec::new(),
     }
 }
 

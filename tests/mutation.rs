@@ -1094,8 +1094,8 @@ fn merge_mutations() {
         .enumerate()
         .map(|(k, (f, m))| exr_bytes(&dir, &format!("p{k}.exr"), f, m))
         .collect();
-    let (merged, _) = part::merge(&paths).expect("merge");
-    assert_eq!(merged, full);
+    let merged = part::merge(&paths).expect("merge");
+    assert_eq!(merged.film, full);
     // The fuzz input picks the mode: byte mutations of one part's file, or mutations of
     // the metadata it records (which the bytes rarely reach intact).
     let seeds = bytes.clone();
@@ -1125,7 +1125,7 @@ fn merge_mutations() {
             paths.clone()
         };
         match part::merge(&order) {
-            Ok((f, _)) => check_film(&f),
+            Ok(m) => check_film(&m.film),
             Err(Error::Usage(m)) if m.contains(&*dir.to_string_lossy()) && !m.contains('\n') => {
                 Ok(Verdict::Rejected)
             }

@@ -7,7 +7,9 @@
 use crate::cli::{manylight, scratch};
 use crate::common::*;
 use indicatif::ProgressBar;
-use manylight::film::Film;
+use manylight::film::{
+    read_exr, read_exr_metadata, write_exr, write_exr_image, ExrImage, Film, Window,
+};
 use manylight::gather;
 use manylight::part::{partition, Region};
 use manylight::render::{self, solve_region};
@@ -78,20 +80,30 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
                     None,
                     &pb,
                 )
-                .0
             };
-            let full = solve(None);
+            let (full, full_stats, _) = solve(None);
             assert!(full.mean().length() > 0.0, "{method}: black image");
             for n in [1, 3, 4] {
                 let mut merged = Film::new(full.width, full.height);
                 for k in 0..n {
                     let r = partition(full.width, full.height, k, n);
-                    let part = solve(Some(r));
+                    let (part, stats, _) = solve(Some(r));
                     assert_eq!((part.width, part.height), (r.width(), r.height()));
                     for y in 0..r.height() {
                         let dst = (r.y0 + y) * full.width;
                         merged.pixels[dst..dst + full.width]
                             .copy_from_slice(&part.pixels[y * full.width..(y + 1) * full.width]);
+                    }
+                    // The per-pixel images (`--aovs cut,bound`) agree over the part's rows.
+                    assert_eq!(stats.images.len(), full_stats.images.len(), "{method}");
+                    for ((name, a), (_, b)) in stats.images.iter().zip(&full_stats.images) {
+                        let rows = r.y0 * full.width..r.y1 * full.width;
+                        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(
+                            bits(&a[rows.clone()]),
+                            bits(&b[rows.clone()]),
+                            "{method}, spp {spp}: {name} of part {k}/{n}"
+                        );
                     }
                 }
                 assert_eq!(
@@ -168,6 +180,37 @@ fn cli_tiles_prepare_merge_and_refusals() {
     }
     ok(&["merge", "p2.exr", "p0.exr", "p1.exr", "-o", "merged.exr"]);
     ok(&["diff", "--exact", "merged.exr", "full.exr"]);
+    // Parts written before they were placed in the whole image (data window = display
+    // window = the band, at the origin) still merge.
+    let p1 = d.join("p1.exr");
+    let (band, meta) = (
+        read_exr(&p1).expect("p1"),
+        read_exr_metadata(&p1).expect("meta"),
+    );
+    write_exr(&d.join("old1.exr"), &band, &meta).expect("write");
+    ok(&[
+        "merge",
+        "p0.exr",
+        "old1.exr",
+        "p2.exr",
+        "-o",
+        "merged_old.exr",
+    ]);
+    ok(&["diff", "--exact", "merged_old.exr", "full.exr"]);
+    // A band placed at another row of the whole image is not its part.
+    let misplaced = ExrImage {
+        film: &band,
+        window: Some(Window {
+            full: (20, 12),
+            origin: (0, 0),
+        }),
+        channels: &[],
+    };
+    write_exr_image(&d.join("moved1.exr"), &misplaced, &meta).expect("write");
+    refused(
+        &["merge", "p0.exr", "moved1.exr", "p2.exr", "-o", "bad.exr"],
+        "data window (20x4 at 0,0 of a 20x12 display window) is not its region 0,4,20,8",
+    );
 
     // Refusals.
     refused(
@@ -235,6 +278,91 @@ fn cli_tiles_prepare_merge_and_refusals() {
     refused(
         &with(&["--load-prep", "cut.bin", "-o", "bad.exr"]),
         "truncated or corrupt",
+    );
+    assert!(!d.join("bad.exr").exists());
+}
+
+/// A part's EXR is a standard one, read back with the exr crate's header reader: the
+/// display window is the whole image, the data window the part's band at its rows. Parts
+/// with auxiliary layers merge into the single render's file, every channel bit for bit;
+/// a part without them does not belong.
+#[test]
+fn parts_are_placed_in_the_whole_image_and_merge_with_their_layers() {
+    use exr::prelude::Vec2;
+    let d = scratch("tiles_layers");
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let (w, h, n) = (20usize, 13usize, 3usize);
+    let render = |extra: &[&str], out: &str| {
+        manylight()
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "20", "--height", "13", "--vpls", "300", "-q"])
+            .args(["--method", "lightcuts", "--exact-below", "0"])
+            .args(extra)
+            .args(["-o", out])
+            .current_dir(&d)
+            .run_ok();
+    };
+    let aovs = ["--aovs", "cut,bound,albedo,normal,depth"];
+    render(&aovs, "full.exr");
+    let mut parts = Vec::new();
+    for k in 0..n {
+        let out = format!("p{k}.exr");
+        let part = format!("{k}/{n}");
+        render(&[&aovs[..], &["--part", &part]].concat(), &out);
+        let meta = exr::meta::MetaData::read_from_file(d.join(&out), false).expect("header");
+        let header = &meta.headers[0];
+        let r = partition(w, h, k, n);
+        let display = header.shared_attributes.display_window;
+        assert_eq!(
+            (display.position, display.size),
+            (Vec2(0, 0), Vec2(w, h)),
+            "{out}: display window"
+        );
+        assert_eq!(
+            (header.own_attributes.layer_position, header.layer_size),
+            (Vec2(0, r.y0 as i32), Vec2(w, r.height())),
+            "{out}: data window"
+        );
+        parts.push(out);
+    }
+    let mut merge = vec!["merge".to_string()];
+    merge.extend(parts.iter().rev().cloned());
+    merge.extend(["-o".into(), "merged.exr".into()]);
+    manylight().args(&merge).current_dir(&d).run_ok();
+    let meta = exr::meta::MetaData::read_from_file(d.join("merged.exr"), false).expect("header");
+    let header = &meta.headers[0];
+    assert_eq!(header.shared_attributes.display_window.size, Vec2(w, h));
+    assert_eq!(
+        (header.own_attributes.layer_position, header.layer_size),
+        (Vec2(0, 0), Vec2(w, h))
+    );
+    let (merged, full) = (
+        crate::aovs::channels(&d.join("merged.exr")),
+        crate::aovs::channels(&d.join("full.exr")),
+    );
+    assert_eq!(merged.len(), 12, "{:?}", merged.keys());
+    assert_eq!(
+        merged.keys().collect::<Vec<_>>(),
+        full.keys().collect::<Vec<_>>()
+    );
+    for (name, values) in &full {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&merged[name]), bits(values), "channel {name}");
+    }
+    assert!(full["depth.Z"].iter().all(|&z| z > 0.0));
+
+    render(&["--part", "1/3"], "plain1.exr");
+    let res = manylight()
+        .args(["merge", "p0.exr", "plain1.exr", "p2.exr", "-o", "bad.exr"])
+        .current_dir(&d)
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("plain1.exr") && err.contains("its extra channels are none, not albedo.B"),
+        "{err}"
     );
     assert!(!d.join("bad.exr").exists());
 }

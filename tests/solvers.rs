@@ -23,6 +23,7 @@ fn brute(scene: &Scene, spp: usize) -> manylight::render::RenderOutput {
         load_prep: None,
         region: None,
         target_error: None,
+        aovs: Vec::new(),
     };
     render(scene, &cfg, &ProgressBar::hidden()).expect("render")
 }

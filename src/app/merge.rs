@@ -14,27 +14,37 @@ pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
     if let Some(p) = png {
         files.declare(p, Kind::Png)?;
     }
-    // The merged film (and its PNG) plus one part's pixels at a time.
+    // The merged film and channels (and its PNG) plus one part's at a time.
     let mut e = memory::Estimate::default();
     let mut largest = (0u64, None);
-    let mut merged_px = 0u64;
+    let mut merged = 0u64;
     for p in parts {
-        let (w, h) = film::exr_dimensions(p)?;
+        let info = film::read_exr_info(p)?;
+        let (w, h) = info.data_size;
         let px = (w as u64).saturating_mul(h as u64);
-        merged_px = merged_px.saturating_add(px);
-        if px >= largest.0 {
-            largest = (px, Some(p));
+        let bytes = px.saturating_mul(4 * info.channels.len().max(3) as u64);
+        merged = merged
+            .saturating_add(bytes)
+            .saturating_add(px.saturating_mul(3));
+        if bytes >= largest.0 {
+            largest = (bytes, Some(p));
         }
     }
-    e.add("merged image", merged_px.saturating_mul(12 + 3));
-    if let (px, Some(p)) = largest {
-        e.add(format!("part {}", file_name(p)), px.saturating_mul(12));
+    e.add("merged image", merged);
+    if let (bytes, Some(p)) = largest {
+        e.add(format!("part {}", file_name(p)), bytes);
     }
     if let Some(first) = parts.first() {
         memory::check_for(&e, "this merge", first)?;
     }
-    let (merged, meta) = crate::part::merge(parts)?;
-    film::stage_exr(&mut files, out, &merged, &meta)?;
+    let merged = crate::part::merge(parts)?;
+    let image = film::ExrImage {
+        film: &merged.film,
+        window: None,
+        channels: &merged.channels,
+    };
+    film::stage_exr_image(&mut files, out, &image, &merged.metadata)?;
+    let merged = merged.film;
     if let Some(p) = png {
         film::stage_png(&mut files, p, &merged, 0.0)?;
     }

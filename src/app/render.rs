@@ -105,6 +105,28 @@ impl<'a> RenderJob<'a> {
                 )));
             }
         }
+        let aovs = match &a.aovs {
+            Some(text) => crate::aov::Aov::parse_list(text).map_err(Error::Usage)?,
+            None => Vec::new(),
+        };
+        for aov in &aovs {
+            let Some(name) = aov.solver_image() else {
+                continue;
+            };
+            if !images.iter().any(|(n, _)| *n == name) {
+                return Err(Error::Usage(format!(
+                    "--aovs {}: method {} has no {}; it needs --method {}",
+                    aov.name(),
+                    method.name,
+                    if *aov == crate::aov::Aov::Cut {
+                        "cuts"
+                    } else {
+                        "error bound"
+                    },
+                    reporting(name)
+                )));
+            }
+        }
         let part = a
             .part
             .as_deref()
@@ -125,6 +147,7 @@ impl<'a> RenderJob<'a> {
             load_prep: a.load_prep.clone(),
             region: part.map(|(k, n)| crate::part::partition(w, h, k, n)),
             target_error: target_error(a.target_error)?,
+            aovs,
         };
         let png = a
             .png
@@ -192,7 +215,17 @@ impl<'a> RenderJob<'a> {
         let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone(), provenance);
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
-        film::stage_exr(files, &a.out, &out.film, &meta)?;
+        let image = film::ExrImage {
+            film: &out.film,
+            // A part lies at its place in the whole picture (OpenEXR's data window inside
+            // the display window), so standard tools show it where it belongs.
+            window: self.cfg.region.map(|r| film::Window {
+                full: (scene.camera.width, scene.camera.height),
+                origin: (r.x0, r.y0),
+            }),
+            channels: &out.aovs,
+        };
+        film::stage_exr_image(files, &a.out, &image, &meta)?;
         if let Some(path) = &self.png {
             film::stage_png(files, path, &out.film, a.exposure)?;
         }
@@ -266,7 +299,7 @@ impl<'a> RenderJob<'a> {
 }
 
 /// EXR attribute: the hash of what was asked for (method settings, spot stage, spp,
-/// backend, scene, part, target error) and the inputs' digests, known before rendering.
+/// backend, scene, part, target error, AOVs) and the inputs' digests, known before rendering.
 const REQUEST: &str = "manylight.request_hash";
 
 impl RenderJob<'_> {
@@ -280,6 +313,10 @@ impl RenderJob<'_> {
             .str(&cfg.backend.to_string())
             .str(&format!("{:016x}", crate::prep::scene_hash(&self.scene)))
             .str(&format!("{:?} {:?}", self.part, cfg.target_error));
+        // Only when asked for, so that parts made before the flag existed stay up to date.
+        if !cfg.aovs.is_empty() {
+            h = h.str(&format!("aovs {:?}", cfg.aovs));
+        }
         for i in &self.inputs {
             h = h.str(&i.sha256);
         }

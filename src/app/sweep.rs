@@ -111,6 +111,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
                     load_prep: None,
                     region: None,
                     target_error: None,
+                    aovs: Vec::new(),
                 },
             )
         })

@@ -1,4 +1,8 @@
+use super::openexr::{text_to_string, REC709};
 use super::*;
+use exr::prelude::traits::*;
+use exr::prelude::{Compression, Image, MetaData, SpecificChannels, Vec2};
+use std::fs;
 use std::path::PathBuf;
 
 /// A fresh, empty directory for one test, removed again by `cleanup`.
@@ -185,6 +189,81 @@ fn reading_bad_files_names_the_file() {
     assert!(
         err.to_string().contains("grey.exr") && err.to_string().contains('Y'),
         "{err}"
+    );
+    cleanup(&dir);
+}
+
+#[test]
+fn placed_film_with_extra_channels_round_trips() {
+    let dir = scratch("layers");
+    let path = dir.join("part.exr");
+    let film = tricky_film();
+    let n = film.pixels.len();
+    let mut depth: Vec<f32> = (0..n).map(|i| i as f32 * 0.5).collect();
+    depth[n - 1] = f32::INFINITY;
+    let channels = vec![
+        Channel {
+            name: "depth.Z".into(),
+            values: depth,
+        },
+        Channel {
+            name: "albedo.R".into(),
+            values: vec![0.25; n],
+        },
+    ];
+    let image = ExrImage {
+        film: &film,
+        window: Some(Window {
+            full: (9, 12),
+            origin: (2, 7),
+        }),
+        channels: &channels,
+    };
+    write_exr_image(&path, &image, &[]).unwrap();
+    let info = read_exr_info(&path).unwrap();
+    assert_eq!(info.display, (9, 12));
+    assert_eq!(info.data_origin, (2, 7));
+    assert_eq!(info.data_size, (7, 5));
+    assert_eq!(info.channels, ["B", "G", "R", "albedo.R", "depth.Z"]);
+    // The R, G, B reader sees the data window alone; the layer reader every channel.
+    assert_eq!(read_exr(&path).unwrap(), film);
+    let (back, extra) = read_exr_layers(&path).unwrap();
+    assert_eq!(back, film);
+    assert_eq!(extra, [channels[1].clone(), channels[0].clone()]);
+    assert_eq!(extra[1].values[n - 1], f32::INFINITY);
+
+    let refused = |window: Option<Window>, channels: &[Channel], needle: &str| {
+        let image = ExrImage {
+            film: &film,
+            window,
+            channels,
+        };
+        let err = write_exr_image(&dir.join("bad.exr"), &image, &[]).unwrap_err();
+        assert!(err.to_string().contains(needle), "{err}");
+        assert!(!dir.join("bad.exr").exists());
+    };
+    let channel = |name: &str, values: Vec<f32>| Channel {
+        name: name.into(),
+        values,
+    };
+    let outside = Window {
+        full: (8, 12),
+        origin: (2, 7),
+    };
+    refused(Some(outside), &[], "does not fit in a 8x12 picture");
+    refused(None, &[channel("G", vec![0.0; n])], "image channel");
+    refused(
+        None,
+        &[channel("a.Y", vec![0.0; n - 1])],
+        "34 values for 35 pixels",
+    );
+    let mut nan = vec![0.0; n];
+    nan[3] = f32::NAN;
+    refused(None, &[channel("a.Y", nan)], "1 values are NaN");
+    refused(
+        None,
+        &[channel("a.Y", vec![0.0; n]), channel("a.Y", vec![0.0; n])],
+        "given twice",
     );
     cleanup(&dir);
 }
