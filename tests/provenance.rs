@@ -120,7 +120,9 @@ fn logs_show_progress_lines() {
         .collect();
     assert!(lines.len() >= 2, "{log}");
     assert!(
-        lines.iter().all(|l| l.contains("% (") && l.contains("eta")),
+        lines
+            .iter()
+            .all(|l| l.contains("% (") && l.contains("Mrays/s") && l.contains("eta")),
         "{log}"
     );
     assert!(!run(true).contains("progress"));

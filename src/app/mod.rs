@@ -116,6 +116,7 @@ pub fn log_progress(pb: &ProgressBar, every: std::time::Duration) {
         .spawn(move || {
             let step = std::time::Duration::from_millis(100).min(every);
             let mut next = std::time::Instant::now() + every;
+            let rays0 = crate::visibility::shadow_rays_traced();
             while !pb.is_finished() {
                 std::thread::sleep(step);
                 if std::time::Instant::now() < next || pb.is_finished() {
@@ -128,12 +129,14 @@ pub fn log_progress(pb: &ProgressBar, every: std::time::Duration) {
                 } else {
                     "eta unknown".into()
                 };
+                let elapsed = pb.elapsed().as_secs_f64();
+                let rays = crate::visibility::shadow_rays_traced().saturating_sub(rays0);
                 log::info!(
-                    "progress: {}: {:.1}% ({pos}/{len}), {:.0} per s, {:.0} s elapsed, {eta}",
+                    "progress: {}: {:.1}% ({pos}/{len}), {:.2} Mrays/s, {:.0} s elapsed, {eta}",
                     pb.message(),
                     100.0 * pos as f64 / len as f64,
-                    pb.per_sec(),
-                    pb.elapsed().as_secs_f64(),
+                    rays as f64 / elapsed.max(1e-9) / 1e6,
+                    elapsed,
                 );
             }
         });

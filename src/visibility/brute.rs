@@ -104,6 +104,7 @@ impl BruteVisibility {
 
 impl Visibility for BruteVisibility {
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        super::count_shadow_rays(rays.len());
         assert_eq!(rays.len(), out.len(), "occluded_batch: length mismatch");
         for (ray, o) in rays.iter().zip(out.iter_mut()) {
             *o = ray.is_valid()

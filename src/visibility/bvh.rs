@@ -261,6 +261,7 @@ impl BvhVisibility {
 
 impl Visibility for BvhVisibility {
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        super::count_shadow_rays(rays.len());
         assert_eq!(rays.len(), out.len(), "occluded_batch: length mismatch");
         let Some(bvh) = &self.bvh else {
             out.fill(false);

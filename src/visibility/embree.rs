@@ -412,6 +412,7 @@ fn to_rtc(r: &Ray) -> sys::RTCRay {
 
 impl Visibility for EmbreeVisibility {
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        super::count_shadow_rays(rays.len());
         assert_eq!(rays.len(), out.len(), "occluded_batch: length mismatch");
         match self.mode {
             BatchMode::Single => self.occluded_single(rays, out),

@@ -121,6 +121,21 @@ pub struct Geometry<'a> {
 
 /// Ray queries over a fixed triangle set. `Send + Sync`: one instance is shared by all
 /// rayon workers.
+/// Shadow rays traced by every backend in this process (one relaxed add per batch), for
+/// the rays-per-second of progress lines.
+static SHADOW_RAYS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Counts `n` shadow rays in [`shadow_rays_traced`].
+#[inline]
+pub fn count_shadow_rays(n: usize) {
+    SHADOW_RAYS.fetch_add(n as u64, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Shadow rays traced so far by this process.
+pub fn shadow_rays_traced() -> u64 {
+    SHADOW_RAYS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 pub trait Visibility: Send + Sync {
     /// For each ray, whether any triangle blocks it (`tnear < t <= tfar`).
     /// `out.len()` must equal `rays.len()`.
