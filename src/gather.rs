@@ -183,7 +183,7 @@ pub fn trace(scene: &Scene, vis: &dyn Visibility, spp: usize, seed: u64) -> Gath
                         mrng.as_mut().map(|(m, r)| (*m, r)),
                         &mut srng,
                         SPECULAR_SPLITS,
-                        &mut pts,
+                        &mut |g| pts.push(g),
                     );
                 }
                 counts.push((pts.len() - before) as u32);
@@ -240,9 +240,12 @@ pub(crate) fn shade_primary(
     le: &mut Rgb,
     rng: &mut Rng,
 ) -> Option<GatherPoint> {
-    let mut pts = Vec::new();
-    trace_camera_ray(scene, vis, ray, weight, le, None, rng, 0, &mut pts);
-    pts.pop()
+    // Without splits or a medium a ray makes at most one point.
+    let mut point = None;
+    trace_camera_ray(scene, vis, ray, weight, le, None, rng, 0, &mut |g| {
+        point = Some(g)
+    });
+    point
 }
 
 /// Dielectric interfaces at which a camera path takes both branches (reflected and
@@ -263,7 +266,8 @@ struct Branch {
 /// ([`crate::scene::specular`]), where the gather point is made with the chain's
 /// throughput folded into its BSDF. With a medium, each segment of the path is attenuated
 /// and gets its volume gather points (drawn from `medium`'s stream); `spec` draws the
-/// branch choices, only where a chain needs one.
+/// branch choices, only where a chain needs one. Each gather point goes to `emit`, in a
+/// fixed order.
 #[allow(clippy::too_many_arguments)]
 fn trace_camera_ray(
     scene: &Scene,
@@ -274,7 +278,7 @@ fn trace_camera_ray(
     mut medium: Option<(&Medium, &mut Rng)>,
     spec: &mut Rng,
     splits: u32,
-    pts: &mut Vec<GatherPoint>,
+    emit: &mut impl FnMut(GatherPoint),
 ) {
     let eps = scene.ray_epsilon();
     let mut current = Some(Branch {
@@ -327,19 +331,8 @@ fn trace_camera_ray(
                             let choose = (!split && sp.branches()).then(|| spec.next_f32());
                             let lobes = sp.scatter(-wo, s.ns, s.ng, choose, Transport::Radiance);
                             for lobe in lobes.into_iter().flatten() {
-                                let side = if lobe.dir.dot(s.ng) > 0.0 {
-                                    s.ng
-                                } else {
-                                    -s.ng
-                                };
                                 pending.push(Branch {
-                                    ray: Ray {
-                                        origin: s.position + side * eps,
-                                        tnear: 0.0,
-                                        dir: lobe.dir,
-                                        tfar: f32::INFINITY,
-                                        time: ray.time,
-                                    },
+                                    ray: lobe.ray_from(s.position, s.ng, eps, ray.time),
                                     throughput: seen * lobe.weight,
                                     depth: b.depth + 1,
                                     splits: b.splits - u32::from(split),
@@ -365,7 +358,7 @@ fn trace_camera_ray(
                                 time: ray.time,
                             };
                             if g.weight > 0.0 {
-                                pts.push(g);
+                                emit(g);
                             }
                         }
                     }
@@ -397,7 +390,7 @@ fn trace_camera_ray(
             }
             let mut g = GatherPoint::volume(start - wo * s, wo, w, ray.time);
             g.bsdf = phase;
-            pts.push(g);
+            emit(g);
         }
     }
 }

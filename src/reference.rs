@@ -195,33 +195,22 @@ fn trace_path(
             let Some(hit) = vis.intersect(&ray) else {
                 break None;
             };
-            let s = scene.surface_at(&hit, gp.time);
-            let Some(sp) = s.as_ref().and_then(|s| s.specular) else {
-                break s;
+            let Some(s) = scene.surface_at(&hit, gp.time) else {
+                break None;
             };
-            let Some(s) = s else { break None };
+            let Some(sp) = s.specular else {
+                break Some(s);
+            };
             depth += 1;
             if depth > crate::scene::specular::MAX_DEPTH {
                 break None;
             }
-            let choose = sp.branches().then(|| rng.next_f32());
-            let lobes = sp.scatter(ray.dir, s.ns, s.ng, choose, Transport::Radiance);
-            let Some(lobe) = lobes.into_iter().flatten().next() else {
+            let u = || rng.next_f32();
+            let Some(lobe) = sp.sample(ray.dir, s.ns, s.ng, u, Transport::Radiance) else {
                 break None;
             };
             beta *= lobe.weight;
-            let side = if lobe.dir.dot(s.ng) > 0.0 {
-                s.ng
-            } else {
-                -s.ng
-            };
-            ray = Ray {
-                origin: s.position + side * eps,
-                tnear: 0.0,
-                dir: lobe.dir,
-                tfar: f32::INFINITY,
-                time: gp.time,
-            };
+            ray = lobe.ray_from(s.position, s.ng, eps, gp.time);
         };
         let Some(s) = s else {
             break;

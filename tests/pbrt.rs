@@ -627,12 +627,9 @@ fn the_camera_medium_becomes_the_scene_medium() {
 /// ceiling above alike, where a one-sided light leaves the ceiling dark.
 #[test]
 fn two_sided_area_lights_emit_from_both_faces() {
-    let scene = |test: &str, two: bool, from: &str, extra: &str| {
-        let up = if from.ends_with(" 0") {
-            "0 0 1"
-        } else {
-            "0 1 0"
-        };
+    // `view` is a LookAt's eye and up vector (it looks at the origin).
+    let scene = |test: &str, two: bool, view: (&str, &str), extra: &str| {
+        let (from, up) = view;
         load(
             test,
             &format!(
@@ -652,7 +649,12 @@ fn two_sided_area_lights_emit_from_both_faces() {
     };
     // Seen from behind (the light's winding normal is +z; the camera is below it).
     for two in [true, false] {
-        let p = crate::common::Prepared::new(scene("pbrt_two_sided_back", two, "0 0 -0.9", ""));
+        let p = crate::common::Prepared::new(scene(
+            "pbrt_two_sided_back",
+            two,
+            ("0 0 -0.9", "0 1 0"),
+            "",
+        ));
         let g = p.gather(1);
         let centre = g.emitted[8 * 16 + 8];
         assert_eq!(
@@ -661,7 +663,12 @@ fn two_sided_area_lights_emit_from_both_faces() {
             "two-sided {two}"
         );
     }
-    let s = scene("pbrt_two_sided_power", true, "5 0 0", " \"float power\" 10");
+    let s = scene(
+        "pbrt_two_sided_power",
+        true,
+        ("5 0 0", "0 0 1"),
+        " \"float power\" 10",
+    );
     let l = s.materials.iter().map(|m| m.ke.x).fold(0.0, f32::max);
     assert!(
         (l - 10.0 / (2.0 * std::f32::consts::PI)).abs() < 1e-4,
@@ -670,7 +677,7 @@ fn two_sided_area_lights_emit_from_both_faces() {
     assert!((s.emitters.iter().map(|e| e.power().x).sum::<f32>() - 10.0).abs() < 1e-3);
     // Side view: the ceiling fills the upper half of the image, the floor the lower half.
     let halves = |two: bool| {
-        let mut s = scene("pbrt_two_sided_side", two, "2.9 0 0", "");
+        let mut s = scene("pbrt_two_sided_side", two, ("2.9 0 0", "0 0 1"), "");
         s.vpl.count = 20_000;
         s.vpl.max_bounces = 0;
         let p = crate::common::Prepared::new(s);

@@ -539,18 +539,12 @@ impl PathTracer<'_> {
                 if specular > crate::scene::specular::MAX_DEPTH {
                     break;
                 }
-                let choose = sp.branches().then(|| rng.next_f32());
-                let lobes = sp.scatter(ray.dir, s.ns, s.ng, choose, Transport::Flux);
-                let Some(lobe) = lobes.into_iter().flatten().next() else {
+                let u = || rng.next_f32();
+                let Some(lobe) = sp.sample(ray.dir, s.ns, s.ng, u, Transport::Flux) else {
                     break;
                 };
                 flux *= lobe.weight;
-                let side = if lobe.dir.dot(s.ng) > 0.0 {
-                    s.ng
-                } else {
-                    -s.ng
-                };
-                ray = offset_ray(s.position, side, lobe.dir, eps);
+                ray = lobe.ray_from(s.position, s.ng, eps, 0.0);
                 bounce -= 1;
                 continue;
             }

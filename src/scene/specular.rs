@@ -15,6 +15,7 @@
 //! internal reflections, `R + T²R/(1 − R²)`.
 
 use crate::math::Rgb;
+use crate::visibility::Ray;
 use glam::Vec3;
 
 /// Specular bounces a path may take before it is ended.
@@ -41,6 +42,22 @@ pub struct Lobe {
     pub weight: Rgb,
     /// True for the refracted (transmitted) branch.
     pub transmitted: bool,
+}
+
+impl Lobe {
+    /// The ray leaving `p` along this branch, nudged `eps` off the surface (geometric
+    /// normal `ng`) on the side it leaves by.
+    #[inline]
+    pub fn ray_from(&self, p: Vec3, ng: Vec3, eps: f32, time: f32) -> Ray {
+        let side = if self.dir.dot(ng) > 0.0 { ng } else { -ng };
+        Ray {
+            origin: p + side * eps,
+            tnear: 0.0,
+            dir: self.dir,
+            tfar: f32::INFINITY,
+            time,
+        }
+    }
 }
 
 /// Whose paths scatter: camera paths carry radiance (refraction scales it by `1/η²`), light
@@ -70,6 +87,23 @@ impl Specular {
     /// True when the surface has two branches (reflection and refraction).
     pub fn branches(&self) -> bool {
         matches!(self, Specular::Glass { .. })
+    }
+
+    /// One branch for a path that does not split: [`Specular::scatter`] choosing by the
+    /// Fresnel probability, `u` drawn only where there are two branches.
+    pub fn sample(
+        &self,
+        d: Vec3,
+        n: Vec3,
+        ng: Vec3,
+        u: impl FnOnce() -> f32,
+        transport: Transport,
+    ) -> Option<Lobe> {
+        let choose = self.branches().then(u);
+        self.scatter(d, n, ng, choose, transport)
+            .into_iter()
+            .flatten()
+            .next()
     }
 
     /// The branches of a ray travelling along unit `d` that hits the surface with unit
