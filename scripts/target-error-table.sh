@@ -2,7 +2,8 @@
 # For each scene and method: the method at its defaults and at `--target-error E`, both
 # compared with brute force on the same VPLs and gather points (same seed), as a Markdown
 # table: default error and time; requested, pilot estimate with its 95% interval, achieved
-# error and time, and whether the achieved error lies in the interval.
+# error and time, and whether the achieved error lies in the interval (to 1e-6, float
+# rounding where both are exact sums).
 #
 # usage: scripts/target-error-table.sh OUT SCENE...   (E, WIDTH, HEIGHT, VPLS, METHODS from
 #        the environment: 0.01, 96, 72, 5000, every method but brute)
@@ -15,8 +16,8 @@ methods=${METHODS:-lightcuts mdlc stochastic-lightcuts mrcs lightslice importanc
 mkdir -p "$out"
 table="$out/target.md"
 {
-    echo "| scene | method | default: error | time (s) | target | knob = value | pilot estimate [95% CI] | achieved | time (s) | in CI |"
-    echo "|---|---|---|---|---|---|---|---|---|---|"
+    echo "| scene | method | default: error | p99 | time (s) | target | knob = value | pilot estimate [95% CI] | achieved | time (s) | in CI |"
+    echo "|---|---|---|---|---|---|---|---|---|---|---|"
 } > "$table"
 for scene in "$@"; do
     name=$(basename "$(dirname "$scene")")_$(basename "${scene%.*}")
@@ -41,8 +42,9 @@ t = s1["target_error"]
 lo, hi = t["ci95"]
 ach = d1["mean_rel_error"]
 knob = f"{t['knob']} = {t['value']:.4g}" if t.get("knob") else "exact"
-inside = "yes" if lo <= ach <= hi else "no"
-print(f"| {name} | {m} | {100 * d0['mean_rel_error']:.2f}% | {s0['time_s']['total']:.2f} | {100 * t['target']:.0f}% "
+# 1e-6 absorbs float rounding where the pilot and the render are exact sums.
+inside = "yes" if lo - 1e-6 <= ach <= hi + 1e-6 else "no"
+print(f"| {name} | {m} | {100 * d0['mean_rel_error']:.2f}% | {100 * d0['p99_rel_error']:.2f}% | {s0['time_s']['total']:.2f} | {100 * t['target']:.0f}% "
       f"| {knob} | {100 * t['estimated_error']:.2f}% [{100 * lo:.2f}, {100 * hi:.2f}] | {100 * ach:.2f}% "
       f"| {s1['time_s']['total']:.2f} | {inside} |")
 PY

@@ -10,7 +10,7 @@
 //! (meeting = at most `1.03 E`). When the least accurate value
 //! already meets the target the search steps further towards less accuracy (the knob's
 //! own ratio, three times at most), and when the most accurate misses it, further towards
-//! more. The pilot's per-pixel relative errors give the estimate of the full render's error
+//! more (five times at most). The pilot's per-pixel relative errors give the estimate of the full render's error
 //! and its 95% confidence interval (mean ± 1.96 s/√n).
 //!
 //! The pilot's pixels are laid out as one row and rendered alone, except for methods whose
@@ -31,6 +31,10 @@ use crate::solver::{Apply, Settings};
 use crate::visibility::Visibility;
 use indicatif::ProgressBar;
 use std::time::Instant;
+
+/// Steps of the knob's own ratio beyond its most accurate default (three beyond the
+/// least accurate).
+const MORE_STEPS: usize = 5;
 
 /// The fewest pilot pixels (all of them in smaller images).
 pub const MIN_PIXELS: usize = 256;
@@ -156,8 +160,7 @@ pub fn choose(
         runs.push([v, mean]);
         Ok((mean, e))
     };
-    // Values in order of accuracy, extended three steps beyond each end by the knob's
-    // own ratio.
+    // Values in order of accuracy, extended beyond each end by the knob's own ratio.
     let d = knob.defaults;
     if d.is_empty() {
         return Ok((
@@ -178,7 +181,7 @@ pub fn choose(
     if d.len() >= 2 {
         let (lo, hi) = (d[1] / d[0], d[d.len() - 1] / d[d.len() - 2]);
         let mut v = d[d.len() - 1];
-        for _ in 0..3 {
+        for _ in 0..MORE_STEPS {
             v *= hi;
             if (knob.valid)(v) {
                 values.push(v);

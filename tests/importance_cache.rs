@@ -1,6 +1,6 @@
 //! Importance caching (Georgiev et al. 2012) against brute force on identical VPLs:
 //! unbiasedness over many seeds (with records, without usable records, and the
-//! sample-by-power baseline), exactness for one light with fully occluded records,
+//! sample-by-power baseline), exactness for two like lights with fully occluded records and for as many samples as lights,
 //! determinism across thread counts, stats and bad flags.
 
 use crate::common::*;
@@ -43,11 +43,13 @@ fn no_record_nearby_and_power_baseline_are_unbiased() {
     assert_unbiased(&s, &ic(36, 2, 3, true), 150);
 }
 
-/// A floor half in the shadow of a wall, lit by one point light: records in the shadow
-/// see no light at all (empty full distribution). With a single light every sample
-/// draws it with probability 1, so the image equals brute force.
+/// A floor half in the shadow of a wall, lit by two coincident point lights of half the
+/// intensity (one light alone would be summed exactly, as every method with at least
+/// as many samples as lights): records in the shadow see no light at all (empty full
+/// distribution). Every distribution treats the two lights alike, so each draw has
+/// probability 1/2 and weight 2·f/2: the image equals brute force with one sample.
 #[test]
-fn all_occluded_records_are_exact_with_one_light() {
+fn all_occluded_records_are_exact_with_two_like_lights() {
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(0.5), Rgb::ZERO);
     let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
@@ -74,10 +76,13 @@ fn all_occluded_records_are_exact_with_one_light() {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let gather = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = LightSet {
-        omni: vec![OmniVpl {
-            position: Vec3::new(1.0, 1.0, 0.0),
-            intensity: Rgb::ONE,
-        }],
+        omni: vec![
+            OmniVpl {
+                position: Vec3::new(1.0, 1.0, 0.0),
+                intensity: Rgb::splat(0.5),
+            };
+            2
+        ],
         ..Default::default()
     };
     let s = Setup {
@@ -87,7 +92,7 @@ fn all_occluded_records_are_exact_with_one_light() {
         lights,
     };
     let reference = brute(&s);
-    let (f, stats) = run(&s, &ic(64, 3, 4, false), 5);
+    let (f, stats) = run(&s, &ic(64, 1, 4, false), 5);
     assert!(stats.extra["records_all_occluded"].as_u64() > Some(0));
     assert!(reference.pixels.contains(&Rgb::ZERO));
     assert!(reference.mean().x > 0.0);
@@ -188,4 +193,17 @@ fn bad_importance_caching_flags_are_usage_errors() {
         assert!(!err.contains("panicked"), "{flags:?}: {err}");
         assert!(!out.exists(), "{flags:?}: output written");
     }
+}
+
+/// With at least as many samples as lights the gather points take the exact sum.
+#[test]
+fn as_many_samples_as_lights_is_the_exact_sum() {
+    let s = setup(occluded_box(8, 8));
+    let n = s.lights.len();
+    let reference = brute(&s);
+    let (f, stats) = run(&s, &ic(16, n, 4, false), 3);
+    assert_eq!(stats.extra["exact_sum"], serde_json::json!(true));
+    assert_eq!(f.pixels, reference.pixels);
+    let (_, stats) = run(&s, &ic(16, n - 1, 4, false), 3);
+    assert!(stats.extra.get("exact_sum").is_none());
 }

@@ -92,12 +92,12 @@ pub fn method(name: &str) -> Option<&'static Method> {
     TABLE.get(name)
 }
 
-/// A lightcut over the spot lights at relative `error`, capped at Lightcuts' default cut
-/// size (the paper's 1000 nodes).
+/// A lightcut over the spot lights at relative `error`, capped at the paper's cut size
+/// (1000 nodes).
 pub fn spot_cut(error: f32) -> cut::spot::SpotMode {
     cut::spot::SpotMode::Cut {
         error,
-        max_cut: lightcuts::LightcutsSettings::default().max_cut,
+        max_cut: lightcuts::PAPER_MAX_CUT,
     }
 }
 

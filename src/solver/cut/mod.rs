@@ -16,11 +16,12 @@ use super::Flags;
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Lightcuts and Multidimensional Lightcuts")]
 pub struct CutArgs {
-    /// Relative error threshold of a cut (paper: 0.02, from Weber's law).
-    #[arg(long, default_value_t = 0.02)]
-    pub error: f32,
-    /// Maximum cut size: nodes per gather point for lightcuts (paper: 1000), pairs per
-    /// pixel for mdlc (default 4000).
+    /// Relative error threshold of a cut [default: 0.004 for lightcuts, 0.02 for mdlc]
+    /// (paper: 0.02, from Weber's law).
+    #[arg(long)]
+    pub error: Option<f32>,
+    /// Maximum cut size: nodes per gather point for lightcuts [default: a tenth of the
+    /// lights, at least 1000] (paper: 1000), pairs per pixel for mdlc [default: 4000].
     #[arg(long)]
     pub max_cut: Option<u32>,
 }
@@ -29,17 +30,15 @@ pub struct CutArgs {
 pub static CUT_FLAGS: Flags = Flags::of::<CutArgs>();
 
 impl CutArgs {
-    /// `(error, max_cut)`, validated; `default_max_cut` when `--max-cut` is absent.
-    pub fn checked(&self, default_max_cut: u32) -> Result<(f32, u32), String> {
-        if !(self.error.is_finite() && self.error > 0.0) {
-            return Err(format!(
-                "--error must be finite and > 0, got {}",
-                self.error
-            ));
+    /// `(error, max_cut)`, validated; the defaults where the flags are absent.
+    pub fn checked(&self, default_error: f32, default_max_cut: u32) -> Result<(f32, u32), String> {
+        let error = self.error.unwrap_or(default_error);
+        if !(error.is_finite() && error > 0.0) {
+            return Err(format!("--error must be finite and > 0, got {error}"));
         }
         match self.max_cut {
             Some(0) => Err("--max-cut must be at least 1".into()),
-            m => Ok((self.error, m.unwrap_or(default_max_cut))),
+            m => Ok((error, m.unwrap_or(default_max_cut))),
         }
     }
 }

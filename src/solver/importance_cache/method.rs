@@ -79,6 +79,12 @@ impl Settings for IcSettings {
         )]
     }
 
+    /// Records are stratified over the whole image: a render of a subset of the pixels
+    /// would make every pilot pixel a record.
+    fn global_structures(&self) -> bool {
+        !self.sample_by_power
+    }
+
     fn set_knob(&mut self, value: f64) {
         self.samples = value as usize;
     }

@@ -31,6 +31,9 @@
 //! power (omni `4π·I`, oriented `π·I`, directional `E·πr²` over the scene's bounding
 //! sphere), no records.
 //!
+//! With `samples` at least the number of lights the gather points take the exact sum
+//! instead (brute force: no more shadow rays, no variance).
+//!
 //! Storage: a sparse distribution costs 8 bytes per non-zero light (`u32` index, `u32`
 //! fixed-point cumulative probability, see [`SparseCdf`]); a record holds three of them
 //! plus 32 bytes of header, so at most `24·lights + 32` bytes (reported as
@@ -430,6 +433,16 @@ impl Solver for ImportanceCaching {
         let clamp = frame.scene.vpl.clamp;
         let k = s.neighbours.max(1);
         let samples = s.samples.max(1);
+        if n > 0 && samples >= n {
+            // At least as many samples as lights: the exact sum takes no more shadow rays
+            // and has no variance.
+            let mut stats = crate::solver::brute::BruteForce::default().render(frame, film);
+            stats.extra.insert("exact_sum".into(), json!(true));
+            stats
+                .extra
+                .insert("samples_per_gather_point".into(), json!(samples));
+            return stats;
+        }
 
         // 1–2. Records and their distributions (or the global power distribution).
         let (records, rec_phase) = if s.sample_by_power || n == 0 {

@@ -42,7 +42,8 @@ static FLAGS: Flags = Flags::of::<LightcutsArgs>();
 
 pub static METHOD: Method = Method {
     name: "lightcuts",
-    about: "Lightcuts (Walter et al. 2005): light tree, bounded cluster error, 2% cut",
+    about:
+        "Lightcuts (Walter et al. 2005): light tree, bounded cluster error, 0.4% cut (paper: 2%)",
     flags: &[&CUT_FLAGS, &FLAGS],
     defaults: || Box::new(LightcutsSettings::default()),
     from_args,
@@ -53,7 +54,10 @@ pub static METHOD: Method = Method {
 fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
     let cut: CutArgs = args(m)?;
     let lc: LightcutsArgs = args(m)?;
-    let (error, max_cut) = cut.checked(LightcutsSettings::default().max_cut)?;
+    let (error, max_cut) = cut.checked(
+        LightcutsSettings::default().error,
+        LightcutsSettings::default().max_cut,
+    )?;
     for (name, v) in [
         ("--recon-spacing", lc.recon_spacing),
         ("--recon-min-block", lc.recon_min_block),
@@ -112,6 +116,6 @@ impl Settings for LightcutsSettings {
     }
 
     fn images(&self) -> Vec<(&'static str, f32)> {
-        vec![("cut_size", self.max_cut as f32), ("error_bound", 1.0)]
+        vec![("cut_size", self.cut_limit(0) as f32), ("error_bound", 1.0)]
     }
 }

@@ -31,13 +31,19 @@ use crate::visibility::Ray;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Lightcuts settings; defaults are the paper's.
+/// Lightcuts settings. The paper's are `error` 0.02 and `max_cut` 1000; the defaults are
+/// tighter so that an image errs at most about 1% on average against the exact sum.
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LightcutsSettings {
-    /// Relative error threshold (paper: 2%, from Weber's law).
+    /// Relative error threshold (paper: 2%, from Weber's law). The default, 0.4%, keeps
+    /// the mean error against the exact sum at about 0.4–0.7% and the 99th percentile
+    /// under 3% on the Cornell box, the breakfast room and Sponza at 10⁵ VPLs, where the
+    /// paper's 2% gives 1.3–1.8% and 5–8% (a cut's error is the sum of its nodes' errors,
+    /// each of which the threshold bounds alone).
     pub error: f32,
-    /// Maximum cut size (paper: 1000).
+    /// Maximum cut size (paper: 1000); 0 = a tenth of the lights, at least 1000
+    /// ([`LightcutsSettings::cut_limit`]).
     pub max_cut: u32,
     /// Block edge in pixels; a block's gather points refine in lockstep.
     pub block: usize,
@@ -55,11 +61,32 @@ pub struct LightcutsSettings {
 impl Default for LightcutsSettings {
     fn default() -> Self {
         LightcutsSettings {
-            error: 0.02,
-            max_cut: 1000,
+            error: DEFAULT_ERROR,
+            max_cut: 0,
             block: 4,
             reconstruct: None,
             exact_below: 512,
+        }
+    }
+}
+
+/// The default relative error threshold ([`LightcutsSettings::error`]).
+pub const DEFAULT_ERROR: f32 = 0.004;
+
+/// The paper's cut limit, the least [`LightcutsSettings::cut_limit`] gives.
+pub const PAPER_MAX_CUT: u32 = 1000;
+
+impl LightcutsSettings {
+    /// The cut limit over `lights` lights: `max_cut`, or when it is 0 a tenth of the
+    /// lights and at least the paper's 1000. A fixed 1000 stops a third of the gather
+    /// points of Sponza or the breakfast room at 10⁵ VPLs and a 0.5% threshold; cuts
+    /// grow slower than the light count, and a cut of a tenth of the lights still costs
+    /// less than a third of the exact sum (a node costs about three lights of it).
+    pub fn cut_limit(&self, lights: usize) -> u32 {
+        if self.max_cut > 0 {
+            self.max_cut
+        } else {
+            (lights / 10).clamp(PAPER_MAX_CUT as usize, u32::MAX as usize) as u32
         }
     }
 }
@@ -375,7 +402,7 @@ impl Lightcuts {
     ) {
         let eps = frame.scene.ray_epsilon();
         let threshold = self.settings.error;
-        let max_cut = self.settings.max_cut.max(1);
+        let max_cut = self.settings.cut_limit(frame.lights.len()).max(1);
         sc.ctxs.clear();
         for (_, gp) in points {
             sc.ctxs.push((
@@ -522,7 +549,7 @@ impl Solver for Lightcuts {
         let trees = Trees::new(built, frame);
         if let Some(rs) = self.settings.reconstruct {
             let mut stats = reconstruct::render(self, &rs, frame, &trees, film);
-            self.tree_stats(&mut stats, built, tree_build_s);
+            self.tree_stats(&mut stats, built, n, tree_build_s);
             return stats;
         }
         let g = frame.gather;
@@ -532,7 +559,7 @@ impl Solver for Lightcuts {
             .into_iter()
             .filter(|&(x0, y0, x1, y1)| frame.wants(x0, y0, x1, y1))
             .collect();
-        let max_cut = self.settings.max_cut.max(1);
+        let max_cut = self.settings.cut_limit(frame.lights.len()).max(1);
         type BlockOut = (usize, Vec<(glam::Vec3, f32, f32)>, SolverStats, u64, u64);
         let results: Vec<BlockOut> = block_list
             .par_iter()
@@ -592,7 +619,7 @@ impl Solver for Lightcuts {
         let x = &mut stats.extra;
         x.insert("avg_cut_size".into(), (cut_sum as f64 / npts).into());
         x.insert("max_cut_size_hit".into(), (capped as f64 / npts).into());
-        self.tree_stats(&mut stats, built, tree_build_s);
+        self.tree_stats(&mut stats, built, n, tree_build_s);
         stats.images.push(("cut_size", cut_img));
         stats.images.push(("error_bound", bound_img));
         stats
@@ -616,11 +643,17 @@ impl Lightcuts {
     }
 
     /// The stats both cut kinds report: threshold, cut limit, tree size and build time.
-    fn tree_stats(&self, stats: &mut SolverStats, built: &LightTrees, tree_build_s: f64) {
+    fn tree_stats(
+        &self,
+        stats: &mut SolverStats,
+        built: &LightTrees,
+        lights: usize,
+        tree_build_s: f64,
+    ) {
         let x = &mut stats.extra;
         x.insert("tree_build_s".into(), tree_build_s.into());
         x.insert("error".into(), f64::from(self.settings.error).into());
-        x.insert("max_cut".into(), self.settings.max_cut.into());
+        x.insert("max_cut".into(), self.settings.cut_limit(lights).into());
         x.insert(
             "tree_nodes".into(),
             (built.omni.nodes.len() + built.oriented.nodes.len() + built.directional.nodes.len())

@@ -652,7 +652,7 @@ pub(super) fn render(
     let (w, h) = (g.width, g.height);
     let lay = layout(lc, rs, frame, trees);
     let vw = w + 1;
-    let max_cut = lc.settings.max_cut.max(1);
+    let max_cut = lc.settings.cut_limit(frame.lights.len()).max(1);
     let wanted = frame.wanted_points();
     let reach = Reach::new(&frame.scene.camera, rs.reach);
     let block_list: Vec<_> = blocks(w, h, lc.settings.block)

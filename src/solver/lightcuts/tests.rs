@@ -294,7 +294,7 @@ fn final_cuts_keep_the_stopping_rule_with_parked_nodes() {
         for (k, cut) in sc.cuts.iter().take(chunk.len()).enumerate() {
             parked += cut.parked.len();
             unparked += cut.unparked;
-            if cut.size >= lc.settings.max_cut {
+            if cut.size >= lc.settings.cut_limit(frame.lights.len()) {
                 capped += 1;
                 continue;
             }
@@ -324,4 +324,21 @@ fn final_cuts_keep_the_stopping_rule_with_parked_nodes() {
     }
     eprintln!("{nodes} cut nodes checked, {parked} parked at the end, {unparked} unparked, {capped} capped");
     assert!(nodes > 10_000 && parked > 1_000 && unparked > 0);
+}
+
+/// The default cut limit is the paper's 1000 up to 10⁴ lights and a tenth of the lights
+/// beyond; an explicit `max_cut` is kept whatever the light count.
+#[test]
+fn cut_limit_scales_with_the_light_count_by_default() {
+    let auto = super::LightcutsSettings::default();
+    assert_eq!(auto.max_cut, 0);
+    assert_eq!(auto.cut_limit(0), 1000);
+    assert_eq!(auto.cut_limit(10_000), 1000);
+    assert_eq!(auto.cut_limit(100_000), 10_000);
+    assert_eq!(auto.cut_limit(1_000_000), 100_000);
+    let fixed = super::LightcutsSettings {
+        max_cut: 1000,
+        ..auto
+    };
+    assert_eq!(fixed.cut_limit(1_000_000), 1000);
 }

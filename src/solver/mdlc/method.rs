@@ -18,7 +18,10 @@ pub static METHOD: Method = Method {
 
 fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
     let cut: CutArgs = args(m)?;
-    let (error, max_cut) = cut.checked(MdlcSettings::default().max_cut)?;
+    let (error, max_cut) = cut.checked(
+        MdlcSettings::default().error,
+        MdlcSettings::default().max_cut,
+    )?;
     Ok(Box::new(MdlcSettings {
         error,
         max_cut,
