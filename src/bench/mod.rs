@@ -5,7 +5,7 @@
 //! manylight bench [--quick] [--out DIR]     # DIR/bench.md, DIR/<scene>/results.csv + plot
 //! ```
 //!
-//! Sections (each a table; [`visibility`], [`accuracy`], [`threads`], [`scaling`];
+//! Sections (each a table; [`visibility`], [`accuracy`], [`threads`], [`target`], [`scaling`];
 //! `--section NAME` runs some of them):
 //!
 //! 1. **Visibility throughput**: the brute-force solver's shadow rays replayed raw through
@@ -15,7 +15,9 @@
 //!    fraction, Lightcuts over `--error`) and each Lightcuts point's speedup over brute
 //!    force at equal error.
 //! 3. **Threads**: 1 against 2 worker threads, and whether the images are bit-identical.
-//! 4. **Scaling** with the VPL count (10⁴ → 10⁶; 10³ → 10⁵ with `--quick`), with the peak
+//! 4. **Target error**: every method with `--target-error 0.01`, the pilot's estimate
+//!    and interval against the achieved error.
+//! 5. **Scaling** with the VPL count (10⁴ → 10⁶; 10³ → 10⁵ with `--quick`), with the peak
 //!    resident memory of each row.
 //!
 //! Scenes: the bundled Cornell boxes, plus `../shared/scenes/breakfast_room` and
@@ -25,6 +27,7 @@
 
 pub mod accuracy;
 pub mod scaling;
+pub mod target;
 pub mod threads;
 pub mod visibility;
 
@@ -124,6 +127,8 @@ pub enum Section {
     Scaling,
     /// 1 against all worker threads.
     Threads,
+    /// Requested against achieved error with `--target-error`.
+    Target,
 }
 
 /// What to run.
@@ -265,6 +270,11 @@ pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::error::Result<S
         if opts.wants(Section::Threads) {
             push(threads::section(&scenes_a, opts, backend), &mut report);
         }
+    }
+    if opts.wants(Section::Target) {
+        let (tc, tw) = if opts.quick { (32, 64) } else { (96, 128) };
+        let scenes_t = scenes(&tmp, tc, tw, &mut ignore);
+        push(target::section(&scenes_t, opts, backend)?, &mut report);
     }
     if opts.wants(Section::Scaling) {
         // The Cornell box at 256², the size of the 2013 C++ Lightcuts measurement that
