@@ -4,7 +4,8 @@
 # Lightcuts also at the paper's rule (--error 0.02 --max-cut 1000).
 #
 # usage: scripts/defaults-table.sh OUT SCENE[:WxH]...   (VPLS, METHODS from the
-#        environment: 100000, every method but brute; W×H defaults to 96×54)
+#        environment: 100000, every method but brute; W×H defaults to 96×54). A brute-force
+#        reference already in OUT (same scene, size and VPLs) is reused.
 set -euo pipefail
 out=${1:?usage: defaults-table.sh OUT SCENE[:WxH]...}
 shift
@@ -24,8 +25,11 @@ for arg in "$@"; do
     w=${size%x*}; h=${size#*x}
     name=$(basename "$(dirname "$scene")")_$(basename "${scene%.*}")
     common=(--width "$w" --height "$h" --vpls "$vpls" -q)
-    "$ml" render "$scene" --method brute "${common[@]}" -o "$out/$name.brute.exr" \
-        --stats "$out/$name.brute.json" 2>/dev/null
+    # An earlier run's reference in OUT is reused.
+    if [ ! -f "$out/$name.brute.exr" ] || [ ! -f "$out/$name.brute.json" ]; then
+        "$ml" render "$scene" --method brute "${common[@]}" -o "$out/$name.brute.exr" \
+            --stats "$out/$name.brute.json" 2>/dev/null
+    fi
     for m in $methods; do
         case $m in
             lightcuts-paper) flags=(--method lightcuts --error 0.02 --max-cut 1000) ;;

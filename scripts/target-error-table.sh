@@ -2,7 +2,7 @@
 # For each scene and method: the method at its defaults and at `--target-error E`, both
 # compared with brute force on the same VPLs and gather points (same seed), as a Markdown
 # table: default error and time; requested, pilot estimate with its 95% interval, achieved
-# error and time, and whether the achieved error lies in the interval (to 1e-6, float
+# error and time, and whether the achieved error lies in the interval (to 1e-5, float
 # rounding where both are exact sums).
 #
 # usage: scripts/target-error-table.sh OUT SCENE...   (E, WIDTH, HEIGHT, VPLS, METHODS from
@@ -42,8 +42,8 @@ t = s1["target_error"]
 lo, hi = t["ci95"]
 ach = d1["mean_rel_error"]
 knob = f"{t['knob']} = {t['value']:.4g}" if t.get("knob") else "exact"
-# 1e-6 absorbs float rounding where the pilot and the render are exact sums.
-inside = "yes" if lo - 1e-6 <= ach <= hi + 1e-6 else "no"
+# 1e-5 absorbs the float rounding of two exact sums taken in different orders.
+inside = "yes" if lo - 1e-5 <= ach <= hi + 1e-5 else "no"
 print(f"| {name} | {m} | {100 * d0['mean_rel_error']:.2f}% | {100 * d0['p99_rel_error']:.2f}% | {s0['time_s']['total']:.2f} | {100 * t['target']:.0f}% "
       f"| {knob} | {100 * t['estimated_error']:.2f}% [{100 * lo:.2f}, {100 * hi:.2f}] | {100 * ach:.2f}% "
       f"| {s1['time_s']['total']:.2f} | {inside} |")

@@ -3,7 +3,7 @@
 //!
 //! Per (scene, method): the knob the pilot chose, the pilot's estimate and its 95%
 //! interval, the full image's achieved mean relative error, whether it lies in the
-//! interval (to 10⁻⁶, float rounding where both are exact sums), and the time.
+//! interval (to 10⁻⁵, the float rounding of two exact sums taken in different orders), and the time.
 
 use super::{BenchScene, Options, Table};
 use crate::film::metrics;
@@ -66,7 +66,7 @@ pub fn section(
             let achieved = metrics::diff(&out.film, &reference.film)
                 .map_err(|e| crate::error::Error::Usage(e.to_string()))?
                 .mean_rel_error;
-            let ok = p.ci95[0] - 1e-6 <= achieved && achieved <= p.ci95[1] + 1e-6;
+            let ok = p.ci95[0] - 1e-5 <= achieved && achieved <= p.ci95[1] + 1e-5;
             pairs += 1;
             inside += usize::from(ok);
             let knob = match (p.knob, p.value) {

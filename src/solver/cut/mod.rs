@@ -16,8 +16,7 @@ use super::Flags;
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "Lightcuts and Multidimensional Lightcuts")]
 pub struct CutArgs {
-    /// Relative error threshold of a cut [default: 0.004 for lightcuts, 0.02 for mdlc]
-    /// (paper: 0.02, from Weber's law).
+    /// Relative error threshold of a cut [default: 0.004] (paper: 0.02, from Weber's law).
     #[arg(long)]
     pub error: Option<f32>,
     /// Maximum cut size: nodes per gather point for lightcuts [default: a tenth of the

@@ -8,7 +8,7 @@ use crate::solver::Solver;
 pub static METHOD: Method = Method {
     name: "mdlc",
     about: "Multidimensional Lightcuts (Walter et al. 2006): per-pixel gather tree × light \
-            trees, pairs refined to the 2% threshold of the pixel estimate",
+            trees, pairs refined to the 0.4% threshold of the pixel estimate (paper: 2%)",
     flags: &[&CUT_FLAGS],
     defaults: || Box::new(MdlcSettings::default()),
     from_args,

@@ -53,11 +53,16 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Multidimensional Lightcuts settings; defaults follow the papers.
+/// Multidimensional Lightcuts settings; defaults follow the paper's, but for the error
+/// threshold (see [`MdlcSettings::error`]).
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MdlcSettings {
-    /// Relative error threshold of a pair against the pixel estimate (2%, as Lightcuts).
+    /// Relative error threshold of a pair against the pixel estimate (paper: 2%, as
+    /// Lightcuts). The default is Lightcuts' 0.4%
+    /// ([`crate::solver::lightcuts::DEFAULT_ERROR`]): at 1 spp and 10⁵ VPLs the paper's
+    /// 2% errs 1.3–1.8% on average and 5–8% at the 99th percentile on the Cornell box,
+    /// the breakfast room and Sponza; 0.4% errs 0.5% and 2.2% on the breakfast room.
     pub error: f32,
     /// Maximum cut size (pairs) per pixel.
     pub max_cut: u32,
@@ -72,7 +77,7 @@ pub struct MdlcSettings {
 impl Default for MdlcSettings {
     fn default() -> Self {
         MdlcSettings {
-            error: 0.02,
+            error: crate::solver::lightcuts::DEFAULT_ERROR,
             max_cut: 4000,
             block: 16,
             pair_representatives: true,
