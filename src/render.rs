@@ -69,7 +69,8 @@ pub struct RenderOutput {
     pub solver: SolverStats,
     pub time: Timings,
     pub backend: &'static str,
-    /// What the clamp removed, when the scene clamps ([`crate::light::clamp`]).
+    /// What the clamp removed, when the scene clamps ([`crate::light::clamp`]), its
+    /// fraction taken against the rendered film.
     pub clamping: Option<crate::light::clamp::ClampReport>,
     /// Surface gather points traced (camera rays that hit something).
     pub gather_points: usize,
@@ -180,10 +181,10 @@ pub fn set_up(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
         }
         None => lights_for(scene, vis.as_ref(), cfg.load_vpls.as_deref())?,
     };
-    let clamping = crate::light::clamp::report(scene, vis.as_ref(), &lights);
     let t1 = Instant::now();
     let gather = gather::trace(scene, vis.as_ref(), cfg.spp, scene.vpl.seed);
     let gather_s = t1.elapsed().as_secs_f64();
+    let clamping = crate::light::clamp::report(scene, vis.as_ref(), &lights, &gather, cfg.region);
     let volume_points = if scene.medium.is_some() {
         gather.volume_points()
     } else {
@@ -263,6 +264,10 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
     )
     .map_err(|e| crate::error::Error::Usage(format!("--aovs: {e}")))?;
     let points = s.gather.points.len();
+    let clamping = s.clamping.map(|mut c| {
+        c.finish(&film);
+        c
+    });
     Ok(RenderOutput {
         film,
         aovs,
@@ -279,7 +284,7 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
             render: t_render,
         },
         backend: s.vis.name(),
-        clamping: s.clamping,
+        clamping,
         gather_points: points - s.volume_points,
         volume_points: s.volume_points,
         time_samples: if scene.has_motion() { points } else { 0 },

@@ -46,7 +46,7 @@ fn recorded_input_digests_are_sha256sums() {
         .args(["--stats", "-"])
         .run_ok();
     let stats: serde_json::Value = serde_json::from_slice(&res.stdout).expect("json");
-    assert_eq!(stats["schema_version"], 1);
+    assert_eq!(stats["schema_version"], 2);
     let p = &stats["provenance"];
     let inputs = p["inputs"].as_array().expect("inputs");
     // The scene file, its OBJ and MTL, and the VPL file.

@@ -100,8 +100,8 @@ fn importance_distribution_beats_uniform_at_equal_count_and_is_unbiased() {
     }
 }
 
-/// The clamp report's estimate of the energy the clamp removes (at probe points) matches
-/// what it removes from the rendered image, on an unoccluded floor with VPLs close above.
+/// The clamp report's figure of the energy the clamp removes matches what it removes from
+/// the rendered image, on an unoccluded floor with VPLs close above.
 #[test]
 fn clamp_report_matches_the_image() {
     let build = |clamp: Option<f32>| {
@@ -127,48 +127,137 @@ fn clamp_report_matches_the_image() {
             .collect(),
         ..Default::default()
     };
-    let image = |scene: &Scene| {
-        let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-        let g = gather::trace(scene, vis.as_ref(), 1, 1);
-        let (f, _, _) = solve(
-            scene,
-            &g,
-            &set,
-            vis.as_ref(),
-            (BRUTE.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        );
-        f.mean().x
-    };
-    let free = image(&build(None));
+    let free = clamped_image(&build(None), &set).0.mean().x;
     let mut last = 0.0;
     for c in [100.0f32, 10.0, 1.0] {
-        let scene = build(Some(c));
-        let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-        let r = manylight::light::clamp::report(&scene, vis.as_ref(), &set).expect("report");
-        let actual = 1.0 - image(&scene) / free;
+        let (film, r) = clamped_image(&build(Some(c)), &set);
+        let r = r.expect("report");
+        let actual = 1.0 - film.mean().x / free;
         eprintln!(
-            "clamp {c}: report {:.4} (clamped {:.4} of contributions), image {actual:.4}",
-            r.energy_removed_fraction, r.clamped_fraction
+            "clamp {c}: report {:.4} ({} of {} pairs clamped), image {actual:.4}",
+            r.energy_removed_fraction, r.clamped, r.pairs
         );
         assert!(
             r.energy_removed_fraction >= last,
             "a lower clamp removes more"
         );
         assert!(
-            (r.energy_removed_fraction - actual).abs() < 0.25 * actual + 0.002,
+            (r.energy_removed_fraction - actual).abs() < 1e-3 * actual + 1e-6,
             "clamp {c}: report {} vs image {actual}",
             r.energy_removed_fraction
         );
         last = r.energy_removed_fraction;
     }
     assert!(last > 0.05, "the test should clamp noticeably");
-    assert!(manylight::light::clamp::report(
-        &build(None),
-        visibility::build(fast_backend(), build(None).geometry())
-            .expect("b")
-            .as_ref(),
-        &set
-    )
-    .is_none());
+    assert!(clamped_image(&build(None), &set).1.is_none());
+}
+
+/// Brute force over `set` at 1 spp, and the clamp report of the same gather points,
+/// finished against that image (`None` without a clamp).
+fn clamped_image(
+    scene: &Scene,
+    set: &manylight::light::LightSet,
+) -> (Film, Option<manylight::light::clamp::ClampReport>) {
+    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
+    let g = gather::trace(scene, vis.as_ref(), 1, 1);
+    let (film, _, _) = solve(
+        scene,
+        &g,
+        set,
+        vis.as_ref(),
+        (BRUTE.defaults)().as_ref(),
+        &ProgressBar::hidden(),
+    );
+    let report =
+        manylight::light::clamp::report(scene, vis.as_ref(), set, &g, None).map(|mut r| {
+            r.finish(&film);
+            r
+        });
+    (film, report)
+}
+
+/// The light a clamp removes is concentrated in a few (gather point, VPL) pairs a
+/// centimetre or two apart, which an estimate at a few hundred random probe points
+/// almost never meets: the report must find them at the image's own gather points, and
+/// must not count a pair the clamp limits but a wall hides. A floor lit by 600 distant
+/// VPLs; one VPL 2 cm above the floor point a pixel sees, and one 2 cm behind a thin wall
+/// from another pixel's floor point (clamped if it were visible).
+#[test]
+fn clamp_report_finds_rare_close_pairs_and_respects_shadows() {
+    let (w, h) = (48, 48);
+    let cam = camera(Vec3::new(0.0, 4.0, 0.01), Vec3::ZERO, w, h);
+    // Where the centre ray of pixel (x, y) meets the floor y = 0.
+    let floor_at = |x: usize, y: usize| {
+        let r = cam.ray(x as f32 + 0.5, y as f32 + 0.5);
+        r.origin + r.dir * (-r.origin.y / r.dir.y)
+    };
+    let (seen, hidden) = (floor_at(13, 17), floor_at(33, 29));
+    let build = |clamp: Option<f32>| {
+        let mut b = SceneBuilder::new();
+        let m = b.material(Rgb::splat(0.5), Rgb::ZERO);
+        let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        b.quad(
+            p(-2., 0., -2.),
+            p(-2., 0., 2.),
+            p(2., 0., 2.),
+            p(2., 0., -2.),
+            m,
+        );
+        // The wall x = hidden.x + 1 cm, 30 cm high and 60 cm wide, both faces.
+        let (x, z) = (hidden.x + 0.01, hidden.z);
+        b.quad(
+            p(x, 0., z - 0.3),
+            p(x, 0.3, z - 0.3),
+            p(x, 0.3, z + 0.3),
+            p(x, 0., z + 0.3),
+            m,
+        );
+        b.quad(
+            p(x, 0., z - 0.3),
+            p(x, 0., z + 0.3),
+            p(x, 0.3, z + 0.3),
+            p(x, 0.3, z - 0.3),
+            m,
+        );
+        let mut v = vpl(0, 0, 4);
+        v.clamp = clamp;
+        b.build(cam.clone(), v)
+    };
+    let down = |position: Vec3, i: f32| manylight::light::OrientedVpl {
+        position,
+        normal: -Vec3::Y,
+        intensity: Rgb::splat(i),
+    };
+    let mut oriented: Vec<_> = (0..600)
+        .map(|i| {
+            let (a, b) = ((i % 25) as f32 / 25.0, (i / 25) as f32 / 24.0);
+            down(
+                Vec3::new(3.6 * a - 1.8, 1.5 + (i % 7) as f32 * 0.1, 3.6 * b - 1.8),
+                0.01,
+            )
+        })
+        .collect();
+    oriented.push(down(seen + Vec3::new(0.0, 0.02, 0.0), 0.05));
+    oriented.push(down(hidden + Vec3::new(0.02, 0.01, 0.0), 0.05));
+    let set = manylight::light::LightSet {
+        oriented,
+        ..Default::default()
+    };
+    let free = clamped_image(&build(None), &set).0.mean().x;
+    let (film, r) = clamped_image(&build(Some(10.0)), &set);
+    let r = r.expect("report");
+    let actual = 1.0 - film.mean().x / free;
+    eprintln!(
+        "report {:.5} ({} of {} pairs clamped), image {actual:.5}",
+        r.energy_removed_fraction, r.clamped, r.pairs
+    );
+    assert!(
+        actual > 0.02,
+        "the close VPL should cost the image: {actual}"
+    );
+    assert!(
+        (r.energy_removed_fraction - actual).abs() < 1e-3 * actual + 1e-6,
+        "report {} vs image {actual}",
+        r.energy_removed_fraction
+    );
 }
