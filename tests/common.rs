@@ -82,6 +82,18 @@ impl SceneBuilder {
         });
     }
 
+    /// A triangle with vertex normals `n` (smooth shading), each normalised here.
+    pub fn tri_smooth(&mut self, p: [Vec3; 3], n: [Vec3; 3], material: u32) {
+        let i = self.data.positions.len() as u32;
+        self.data.positions.extend(p);
+        self.data.indices.push([i, i + 1, i + 2]);
+        self.data.shading.push(TriShading {
+            material,
+            normals: Some(n.map(Vec3::normalize)),
+            uvs: [Vec2::ZERO; 3],
+        });
+    }
+
     /// Quad `a b c d` (counter-clockwise seen from the front), two triangles.
     pub fn quad(&mut self, a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32) {
         self.tri(a, b, c, material);

@@ -26,6 +26,7 @@ mod pbrt;
 mod properties;
 mod provenance;
 mod reconstruct;
+mod shells;
 mod solvers;
 mod specular;
 mod stochastic;
