@@ -52,13 +52,17 @@ pub struct Series {
     pub points: Vec<(f64, f64, bool, String)>,
 }
 
-const COLOURS: [RGBColor; 6] = [
+const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 /// Plot size in pixels.
@@ -76,10 +80,33 @@ pub fn error_vs_time_png(
     y_label: &str,
     series: &[Series],
 ) -> Result<bool, FilmError> {
+    error_vs_time_png_with(
+        out,
+        path,
+        title,
+        "solver time",
+        y_label,
+        series,
+        SeriesLabelPosition::LowerLeft,
+    )
+}
+
+/// [`error_vs_time_png`] with another x-axis description (seconds, log scale) and legend
+/// corner.
+pub fn error_vs_time_png_with(
+    out: &mut crate::output::Outputs,
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    legend: SeriesLabelPosition,
+) -> Result<bool, FilmError> {
     let text = font_available();
     let (w, h) = SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    draw(&mut buf, title, y_label, series, text).map_err(|e| FilmError::Invalid {
+    let labels = (x_label, y_label);
+    draw(&mut buf, title, labels, series, text, legend).map_err(|e| FilmError::Invalid {
         path: path.to_path_buf(),
         reason: format!("cannot draw the plot: {e}"),
     })?;
@@ -123,9 +150,10 @@ fn tick(v: f64) -> String {
 fn draw(
     buf: &mut [u8],
     title: &str,
-    y_label: &str,
+    (x_label, y_label): (&str, &str),
     series: &[Series],
     text: bool,
+    legend: SeriesLabelPosition,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::with_buffer(buf, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
@@ -146,7 +174,7 @@ fn draw(
     if text {
         // Few tick labels (plotters' log axis otherwise labels every 1..9 × 10^k, and
         // 9 and 10 overlap), printed compactly.
-        mesh.x_desc("solver time (s, log scale)")
+        mesh.x_desc(format!("{x_label} (s, log scale)"))
             .y_desc(format!("{y_label} (log scale)"))
             .x_labels(6)
             .y_labels(6)
@@ -217,7 +245,7 @@ fn draw(
             .legend(|(x, y)| Circle::new((x + 12, y), 7, BLACK.stroke_width(2)));
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
+            .position(legend)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 15))

@@ -5,8 +5,8 @@
 //! manylight bench [--quick] [--out DIR]     # DIR/bench.md, DIR/<scene>/results.csv + plot
 //! ```
 //!
-//! Sections (each a table; [`visibility`], [`accuracy`], [`threads`], [`scaling`];
-//! `--section NAME` runs some of them):
+//! Sections (each a table; [`visibility`], [`accuracy`], [`threads`], [`scaling`],
+//! [`equal_time`]; `--section NAME` runs some of them):
 //!
 //! 1. **Visibility throughput**: the brute-force solver's shadow rays replayed raw through
 //!    each backend's `occluded_batch`, the same rays inside the solver, and the rate
@@ -17,6 +17,9 @@
 //! 3. **Threads**: 1 against 2 worker threads, and whether the images are bit-identical.
 //! 4. **Scaling** with the VPL count (10⁴ → 10⁶; 10³ → 10⁵ with `--quick`), with the peak
 //!    resident memory of each row.
+//! 5. **Equal time** against path tracing on the breakfast room and Sponza: every method
+//!    and the path tracer at 5, 15 and 45 s, against one high-spp path-traced reference.
+//!    About half an hour, so it runs only when named (`--section equal-time`).
 //!
 //! Scenes: the bundled Cornell boxes, plus `../shared/scenes/breakfast_room` and
 //! `../shared/scenes/sponza_dabrovic` next to the checkout when present (a note says
@@ -24,6 +27,7 @@
 //! one report.
 
 pub mod accuracy;
+pub mod equal_time;
 pub mod scaling;
 pub mod threads;
 pub mod visibility;
@@ -124,6 +128,8 @@ pub enum Section {
     Scaling,
     /// 1 against all worker threads.
     Threads,
+    /// Equal time against path tracing (only when named: about half an hour).
+    EqualTime,
 }
 
 /// What to run.
@@ -139,7 +145,7 @@ pub struct Options {
 
 impl Options {
     fn wants(&self, s: Section) -> bool {
-        self.sections.is_empty() || self.sections.contains(&s)
+        (self.sections.is_empty() && s != Section::EqualTime) || self.sections.contains(&s)
     }
 }
 
@@ -272,6 +278,9 @@ pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::error::Result<S
         let (sc_c, sc_w) = if opts.quick { (64, 96) } else { (256, 192) };
         let scenes_s = scenes(&tmp, sc_c, sc_w, &mut ignore);
         push(scaling::section(&scenes_s, opts, backend), &mut report);
+    }
+    if opts.wants(Section::EqualTime) {
+        push(equal_time::section(&tmp, opts, backend)?, &mut report);
     }
     push(
         format!(
