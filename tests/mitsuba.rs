@@ -365,6 +365,50 @@ fn shapes_tessellate_and_flip_normals_turns_the_emitting_side() {
     assert!(e.contains("scene.xml:6") && e.contains("gone.obj"), "{e}");
 }
 
+/// A white plastic (the breakfast room's chairs: `roughplastic`, diffuse 1, η 1.5,
+/// `nonlinear`) reflects all the light it gets, a share `F̄` (the coat's diffuse Fresnel
+/// reflectance, about 0.092) glossily: as Lambert albedo 1 (the coat dropped) it is about
+/// 10% too bright under diffuse light. Without `nonlinear` the substrate keeps its colour.
+#[test]
+fn white_plastic_conserves_energy_and_loses_the_coats_share_to_the_gloss() {
+    let plastic = |nonlinear: bool, d: f32| {
+        format!(
+            r#"<shape type="rectangle"><bsdf type="twosided"><bsdf type="roughplastic">
+<float name="alpha" value="0.1"/><string name="distribution" value="beckmann"/>
+<float name="int_ior" value="1.5"/><float name="ext_ior" value="1"/>
+<boolean name="nonlinear" value="{nonlinear}"/><rgb name="diffuse_reflectance" value="{d}"/>
+</bsdf></bsdf></shape>"#
+        )
+    };
+    let body = plastic(true, 1.0) + &plastic(false, 0.5) + &plastic(true, 0.5);
+    let s = load("mitsuba_white_plastic", &scene(&body));
+    let m = |t: usize| s.materials[s.shading[t].material as usize].clone();
+    // Egan & Hilgeman's fit (1979) of the internal diffuse reflectance of η = 1.5, and
+    // the external one by reciprocity, F̄ = 1 − η²(1 − F̄ᵢ).
+    let fi = -1.440 / 2.25 + 0.710 / 1.5 + 0.668 + 0.0636 * 1.5;
+    let f = 1.0 - 2.25 * (1.0 - fi);
+    let white = m(0);
+    assert!((white.ks.x - f).abs() < 2e-3, "coat {} vs {f}", white.ks);
+    assert!(
+        (white.kd.x + white.ks.x - 1.0).abs() < 1e-4,
+        "white: {} + {}",
+        white.kd,
+        white.ks
+    );
+    assert!(
+        (m(2).kd.x - (1.0 - f) * 0.5).abs() < 2e-3,
+        "linear: {}",
+        m(2).kd
+    );
+    let nl = (1.0 - f) * 0.5 * (1.0 - fi) / (1.0 - 0.5 * fi);
+    assert!(
+        (m(4).kd.x - nl).abs() < 2e-3,
+        "nonlinear: {} vs {nl}",
+        m(4).kd
+    );
+    assert!(m(4).kd.x < m(2).kd.x, "internal reflections darken");
+}
+
 #[test]
 fn bsdfs_map_onto_lambert_and_phong_with_warnings() {
     let body = r##"<shape type="rectangle"><bsdf type="twosided"><bsdf type="diffuse"><srgb name="reflectance" value="#808080"/></bsdf></bsdf></shape>

@@ -256,7 +256,18 @@ fn materials_map_onto_lambert_and_phong_with_warnings() {
     assert_eq!(m(0).kd, Vec3::ZERO);
     // roughness 0.01 remapped: α = 0.1, Blinn exponent 198, Phong about a quarter.
     assert!((m(0).ns - 49.5).abs() < 0.1, "{}", m(0).ns);
-    assert!((m(1).ks.x - 0.04).abs() < 1e-6 && (m(1).kd.x - 0.48).abs() < 1e-6);
+    // A grey substrate under a glass coat (η 1.5), through Egan & Hilgeman's fit (1979) of
+    // the coat's internal diffuse reflectance: the coat reflects F̄ = 1 − η²(1 − F̄ᵢ) and the
+    // substrate's light escapes after internal reflections, (1 − F̄)·ρ(1 − F̄ᵢ)/(1 − ρF̄ᵢ).
+    let fi = -1.440 / 2.25 + 0.710 / 1.5 + 0.668 + 0.0636 * 1.5;
+    let f = 1.0 - 2.25 * (1.0 - fi);
+    let kd = (1.0 - f) * 0.5 * (1.0 - fi) / (1.0 - 0.5 * fi);
+    assert!(
+        (m(1).ks.x - f).abs() < 2e-3 && (m(1).kd.x - kd).abs() < 2e-3,
+        "coat {} (fit {f}), substrate {} (fit {kd})",
+        m(1).ks,
+        m(1).kd
+    );
     // Smooth dielectrics and conductors are specular surfaces paths pass through.
     use manylight::scene::Specular;
     assert_eq!((m(2).kd, m(2).ks), (Vec3::ZERO, Vec3::ZERO));

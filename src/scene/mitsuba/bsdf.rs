@@ -6,7 +6,7 @@
 //! | Mitsuba | pbrt mapping |
 //! |---|---|
 //! | `diffuse` | `diffuse`, `reflectance` (spectrum or texture) |
-//! | `plastic`, `roughplastic` | `coateddiffuse`: `diffuse_reflectance`, `eta = int_ior/ext_ior`, `alpha` as the roughness |
+//! | `plastic`, `roughplastic` | `coateddiffuse`: `diffuse_reflectance`, `eta = int_ior/ext_ior`, `alpha` as the roughness, `nonlinear` (default false) |
 //! | `conductor`, `roughconductor` | `conductor` (smooth: a mirror): `material` (Au, Ag, Al, Cu, CuZn) or `eta`/`k`, else `specular_reflectance` (Mitsuba 3's `none`: a perfect mirror) |
 //! | `dielectric`, `roughdielectric`, `thindielectric` | `dielectric`/`thindielectric` (smooth glass), `eta = int_ior/ext_ior` |
 //! | `twosided` | its (front) BSDF: the renderer's surfaces are two-sided |
@@ -221,7 +221,13 @@ impl Loader {
                 list.push(eta(self, 1.49)?);
                 alpha(self, &mut list)?;
                 self.not_one(src, &p, "specular_reflectance", &ty)?;
-                p.ignore(&["nonlinear"]);
+                let nonlinear = p.bool_or(self, src, "nonlinear", false)?;
+                list.push(Some(Param::new(
+                    "bool",
+                    "nonlinear",
+                    Value::Bools(vec![nonlinear]),
+                    at.1,
+                )));
                 "coateddiffuse"
             }
             "conductor" | "roughconductor" => {

@@ -4,7 +4,7 @@
 //! | pbrt-v4 | here |
 //! |---|---|
 //! | `diffuse` | Lambert, `reflectance` (rgb, spectrum or texture) |
-//! | `coateddiffuse` | Lambert `reflectance·(1−F0)` + Phong lobe `F0` of the coating |
+//! | `coateddiffuse` | Lambert + Phong coat with the albedos of a Lambertian substrate under a dielectric coat ([`coated_albedos`]) |
 //! | `conductor` | smooth (`roughness` 0): a mirror ([`crate::scene::specular`]) with Schlick's Fresnel of the normal-incidence reflectance of `eta`, `k` (or `reflectance`); rough: a Phong lobe of that albedo |
 //! | `coatedconductor` | Phong lobe, albedo = normal-incidence Fresnel of `eta`, `k` (or `reflectance`) |
 //! | `dielectric`, `thindielectric` | smooth glass of index `eta` that paths reflect off and refract through; roughness is dropped |
@@ -32,6 +32,30 @@ use std::path::Path;
 pub enum Tex {
     Const(Rgb),
     Image(u32),
+}
+
+/// The Lambert and Phong albedos `(kd, ks)` that stand in for a Lambertian substrate of
+/// albedo `d` under a dielectric coat of index `eta` (pbrt-v4's `coateddiffuse` without
+/// absorption in the layer; Mitsuba 3's `plastic` and `roughplastic`), matched under
+/// diffuse light. The coat reflects `F̄`, the diffuse Fresnel reflectance
+/// ([`diffuse_fresnel`](super::spectrum::diffuse_fresnel)), which becomes the Phong
+/// lobe's albedo. The rest enters, and each time the substrate reflects it, a fraction
+/// `F̄ᵢ = 1 − (1 − F̄)/η²` is reflected back down by the coat from inside. Summing those
+/// internal reflections (`nonlinear`) gives `kd = (1 − F̄)·d(1 − F̄ᵢ)/(1 − d·F̄ᵢ)`, so a
+/// white substrate keeps `kd + ks = 1` and a grey one darkens and saturates as a coated
+/// material does. Without them (Mitsuba's default, which keeps the substrate's colour),
+/// `kd = (1 − F̄)·d`.
+pub fn coated_albedos(d: Rgb, eta: f32, nonlinear: bool) -> (Rgb, f32) {
+    let eta = eta.max(1.0);
+    let f = super::spectrum::diffuse_fresnel(eta);
+    let fi = 1.0 - (1.0 - f) / (eta * eta);
+    let d = d.clamp(Rgb::ZERO, Rgb::ONE);
+    let kd = if nonlinear {
+        d * (1.0 - fi) / (Rgb::ONE - d * fi)
+    } else {
+        d
+    };
+    (kd * (1.0 - f), f)
 }
 
 /// Largest Phong exponent a smooth surface gets.
@@ -173,7 +197,6 @@ impl Importer {
         at: &At,
     ) -> Result<Option<u32>> {
         let mut m = Material::default_named(name);
-        let f0 = |eta: f32| super::spectrum::fresnel_f0(Rgb::splat(eta), Rgb::ZERO);
         let eta_of = |me: &mut Importer| -> Result<f32> {
             Ok(me.spectrum_or(ps, "eta", Rgb::splat(1.5), at)?.x.max(1.0))
         };
@@ -189,9 +212,16 @@ impl Importer {
             }
             "coateddiffuse" => {
                 self.set_kd(&mut m, ps, 0.5, at)?;
-                let f = f0(eta_of(self)?);
-                m.kd *= Rgb::ONE - f;
-                m.ks = f;
+                let (kd, ks) = coated_albedos(m.kd, eta_of(self)?, ps.bool_or("nonlinear", true));
+                if m.kd_texture.is_some() {
+                    self.approx(
+                        at,
+                        "coateddiffuse reflectance texture not dimmed by the coat",
+                    );
+                } else {
+                    m.kd = kd;
+                }
+                m.ks = Rgb::splat(ks);
                 m.ns = self.roughness(ps, at)?;
                 for k in ["thickness", "albedo", "g", "maxdepth", "nsamples"] {
                     ps.ignore(k);

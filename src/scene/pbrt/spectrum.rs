@@ -126,9 +126,46 @@ pub fn fresnel_f0(eta: Rgb, k: Rgb) -> Rgb {
     (num / den.max(Rgb::splat(1e-12))).clamp(Rgb::ZERO, one)
 }
 
+/// Diffuse Fresnel reflectance of a smooth dielectric interface of relative index
+/// `eta ≥ 1`, lit from the rarer side: the cosine-weighted hemispherical mean
+/// `F̄ = 2∫₀¹ F(μ) μ dμ` of the unpolarised Fresnel reflectance `F` (about 0.092 for
+/// glass, η = 1.5). Its counterpart from the denser side follows by reciprocity as
+/// `1 − (1 − F̄)/η²` (about 0.596). Midpoint rule over 1024 steps of `μ` (error below 10⁻⁶).
+pub fn diffuse_fresnel(eta: f32) -> f32 {
+    let eta = f64::from(eta.max(1.0));
+    const STEPS: usize = 1024;
+    let mut sum = 0.0;
+    for i in 0..STEPS {
+        let mu = (i as f64 + 0.5) / STEPS as f64;
+        let sin_t = (1.0 - mu * mu).max(0.0).sqrt() / eta;
+        let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
+        let rs = (mu - eta * cos_t) / (mu + eta * cos_t);
+        let rp = (eta * mu - cos_t) / (eta * mu + cos_t);
+        sum += 2.0 * mu * 0.5 * (rs * rs + rp * rp);
+    }
+    (sum / STEPS as f64) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diffuse_fresnel_matches_the_egan_hilgeman_fit_and_reciprocity() {
+        // Egan & Hilgeman's fit (1979) of the internal diffuse reflectance,
+        // -1.440/η² + 0.710/η + 0.668 + 0.0636η, an independent closed form.
+        for eta in [1.33f32, 1.5, 2.0] {
+            let internal = 1.0 - (1.0 - diffuse_fresnel(eta)) / (eta * eta);
+            let fit = -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
+            assert!(
+                (internal - fit).abs() < 0.002,
+                "η {eta}: {internal} vs {fit}"
+            );
+        }
+        // No interface reflects nothing; glass more than water.
+        assert!(diffuse_fresnel(1.0) < 1e-6);
+        assert!(diffuse_fresnel(1.5) > diffuse_fresnel(1.33));
+    }
 
     #[test]
     fn blackbody_is_reddish_when_cool_and_bluish_when_hot() {
