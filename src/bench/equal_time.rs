@@ -15,7 +15,8 @@
 //! first guess measures the cost, and each budget's scale is read off a power law
 //! `t = a·s^β` through the two nearest measured runs (β = 1 with one run). A run more
 //! than 1.6× off a budget of at most 15 s is repeated once at the corrected scale; the
-//! table gives every run's actual time and the load average beside it.
+//! table gives every run's actual time and the load average beside it. A run's error is
+//! compared with the path tracer's at the run's own time ([`error_at`]), not at its budget.
 //!
 //! **Reference.** The path tracer at `N` spp as two independent halves (seeds 1001 and
 //! 1002, none of the contenders' seeds), `N` the largest power of two that a pilot
@@ -285,6 +286,31 @@ pub fn next_scale(runs: &[(f64, f64)], budget: f64) -> f64 {
     s0 * step
 }
 
+/// The error at wall time `t` on the curve through measured `(seconds, error)` runs:
+/// interpolated in log–log between the two runs around `t`, and beyond the measured
+/// times extrapolated from the nearest run at Monte Carlo's rate, error ∝ t^(−1/2).
+/// `None` without runs.
+pub fn error_at(runs: &[(f64, f64)], t: f64) -> Option<f64> {
+    let mut pts: Vec<(f64, f64)> = runs
+        .iter()
+        .copied()
+        .filter(|&(s, e)| s > 0.0 && e > 0.0)
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (first, last) = (*pts.first()?, *pts.last()?);
+    let rate = |(s, e): (f64, f64)| e * (s / t).sqrt();
+    if t <= first.0 {
+        return Some(rate(first));
+    }
+    if t >= last.0 {
+        return Some(rate(last));
+    }
+    let i = pts.iter().position(|p| p.0 >= t)?;
+    let ((s0, e0), (s1, e1)) = (pts[i - 1], pts[i]);
+    let f = (t / s0).ln() / (s1 / s0).ln();
+    Some((e0.ln() + f * (e1 / e0).ln()).exp())
+}
+
 /// The reference of one scene.
 pub struct Reference {
     pub film: Film,
@@ -523,7 +549,7 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
             "load",
             "rel. RMSE",
             "rel. RMSE, ref. noise removed",
-            "vs path tracer",
+            "vs path tracer at that time",
             "mean rel. err",
             "mean bias",
         ]);
@@ -573,12 +599,14 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
             }
         }
         let scene_rows = &rows[first..];
-        let pt = |b: f64| {
-            scene_rows
-                .iter()
-                .find(|r| r.budget_s == b && r.contender == "pathtrace")
-                .map(|r| r.metrics.rel_rmse)
-        };
+        let tracer: Vec<(f64, f64)> = scene_rows
+            .iter()
+            .filter(|r| r.contender == "pathtrace")
+            .map(|r| (r.time_s, r.metrics.rel_rmse))
+            .collect();
+        // The path tracer's error at a run's own wall time: runs miss their budgets, and
+        // only equal times compare.
+        let pt_at = |t: f64| error_at(&tracer, t);
         for r in scene_rows {
             t.row(&[
                 r.contender.clone(),
@@ -588,28 +616,32 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
                 r.load.split_whitespace().next().unwrap_or("n/a").into(),
                 format!("{:.4}", r.metrics.rel_rmse),
                 format!("{:.4}", r.rel_rmse_clean),
-                pt(r.budget_s).map_or("n/a".into(), |p| format!("{:.2}×", r.metrics.rel_rmse / p)),
+                pt_at(r.time_s).map_or("n/a".into(), |p| format!("{:.2}×", r.metrics.rel_rmse / p)),
                 format!("{:.4}", r.metrics.mean_rel_error),
                 format!("{:+.2}%", 100.0 * r.mean_bias),
             ]);
         }
         text.push_str(&t.finish());
-        // The tracker's goal, per budget: a method below the path tracer's error.
+        // The goal, per budget: a many-light run below the path tracer's error at the
+        // same wall time.
+        let ratio = |r: &Row| pt_at(r.time_s).map(|p| r.metrics.rel_rmse / p);
         let verdict: Vec<String> = budgets
             .iter()
             .map(|&b| {
                 let best = scene_rows
                     .iter()
                     .filter(|r| r.budget_s == b && r.contender != "pathtrace")
-                    .min_by(|x, y| x.metrics.rel_rmse.total_cmp(&y.metrics.rel_rmse));
-                match (best, pt(b)) {
-                    (Some(x), Some(p)) => format!(
-                        "{b} s: best many-light method {} at {:.4} against the path tracer's {p:.4} ({})",
+                    .filter_map(|r| ratio(r).map(|q| (r, q)))
+                    .min_by(|x, y| x.1.total_cmp(&y.1));
+                match best {
+                    Some((x, q)) => format!(
+                        "{b} s: best many-light run {} at {:.4} in {:.1} s, {q:.2}× the path tracer's error at that time ({})",
                         x.contender,
                         x.metrics.rel_rmse,
-                        if x.metrics.rel_rmse < p { "below" } else { "not below" }
+                        x.time_s,
+                        if q < 1.0 { "below" } else { "not below" }
                     ),
-                    _ => format!("{b} s: n/a"),
+                    None => format!("{b} s: n/a"),
                 }
             })
             .collect();
@@ -681,6 +713,17 @@ mod tests {
         // Steps are bounded.
         assert!((next_scale(&[(1.0, 100.0)], 1.0) - 0.1).abs() < 1e-12);
         assert_eq!(next_scale(&[], 1.0), 1.0);
+    }
+
+    #[test]
+    fn errors_compare_at_equal_time() {
+        let runs = [(4.0, 0.2), (16.0, 0.1)];
+        // On the runs, between them (log–log), and beyond them at t^(-1/2).
+        assert!((error_at(&runs, 4.0).unwrap() - 0.2).abs() < 1e-12);
+        assert!((error_at(&runs, 8.0).unwrap() - 0.2 / 2f64.sqrt()).abs() < 1e-12);
+        assert!((error_at(&runs, 64.0).unwrap() - 0.05).abs() < 1e-12);
+        assert!((error_at(&runs, 1.0).unwrap() - 0.4).abs() < 1e-12);
+        assert_eq!(error_at(&[], 1.0), None);
     }
 
     #[test]
