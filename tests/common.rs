@@ -13,6 +13,28 @@ pub use manylight::solver::lightslice::METHOD as LIGHTSLICE;
 pub use manylight::solver::mdlc::METHOD as MDLC;
 pub use manylight::solver::mrcs::METHOD as MRCS;
 
+/// `method` at its defaults over `lights`, one gather point per camera sample at `spp`
+/// (drawn from `seed`) on `vis`: the film and the gather points.
+pub fn solve_defaults(
+    scene: &Scene,
+    vis: &dyn manylight::visibility::Visibility,
+    lights: &manylight::light::LightSet,
+    method: &'static manylight::solver::Method,
+    spp: usize,
+    seed: u64,
+) -> (manylight::film::Film, manylight::gather::GatherBuffer) {
+    let g = manylight::gather::trace(scene, vis, spp, seed);
+    let (film, _, _) = manylight::render::solve(
+        scene,
+        &g,
+        lights,
+        vis,
+        (method.defaults)().as_ref(),
+        &indicatif::ProgressBar::hidden(),
+    );
+    (film, g)
+}
+
 /// The backends this build can test (Embree only when built with it).
 pub fn backends() -> Vec<BackendKind> {
     let mut v = vec![BackendKind::Bvh, BackendKind::Brute];

@@ -49,16 +49,7 @@ fn render(
     method: &'static Method,
 ) -> (Film, gather::GatherBuffer) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = gather::trace(scene, vis.as_ref(), 1, 1);
-    let (f, _, _) = solve(
-        scene,
-        &g,
-        lights,
-        vis.as_ref(),
-        (method.defaults)().as_ref(),
-        &ProgressBar::hidden(),
-    );
-    (f, g)
+    solve_defaults(scene, vis.as_ref(), lights, method, 1, 1)
 }
 
 /// Furnace: a sphere of albedo ρ under a constant environment of radiance L, direct light

@@ -4,11 +4,8 @@
 
 use crate::common::*;
 use glam::Vec3;
-use indicatif::ProgressBar;
 use manylight::film::Film;
-use manylight::gather;
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::Scene;
 use manylight::visibility;
 use std::f32::consts::PI;
@@ -104,16 +101,7 @@ fn vpl_indirect(scene: &Scene, spp: usize, seed: u64) -> Film {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let (mut lights, _) = manylight::light::generate(&scene, vis.as_ref());
     lights.directional.clear();
-    let g = gather::trace(&scene, vis.as_ref(), spp, seed);
-    let (film, _, _) = solve(
-        &scene,
-        &g,
-        &lights,
-        vis.as_ref(),
-        (BRUTE.defaults)().as_ref(),
-        &ProgressBar::hidden(),
-    );
-    film
+    solve_defaults(&scene, vis.as_ref(), &lights, &BRUTE, spp, seed).0
 }
 
 /// The path tracer's indirect light: `bounces` as the scene's, minus direct only.

@@ -159,15 +159,7 @@ fn clamped_image(
     set: &manylight::light::LightSet,
 ) -> (Film, Option<manylight::light::clamp::ClampReport>) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = gather::trace(scene, vis.as_ref(), 1, 1);
-    let (film, _, _) = solve(
-        scene,
-        &g,
-        set,
-        vis.as_ref(),
-        (BRUTE.defaults)().as_ref(),
-        &ProgressBar::hidden(),
-    );
+    let (film, g) = solve_defaults(scene, vis.as_ref(), set, &BRUTE, 1, 1);
     let report =
         manylight::light::clamp::report(scene, vis.as_ref(), set, &g, None).map(|mut r| {
             r.finish(&film);
