@@ -248,3 +248,86 @@ fn side_by_side_png_has_three_panels() {
         .expect("run");
     assert_eq!(res.status.code(), Some(2));
 }
+
+/// Every metric is a finite number, also against an all-black reference and for values
+/// near the largest `f32`: the text report says no `NaN` or `inf`, and the JSON has a
+/// number (never `null`) wherever a metric is defined.
+#[test]
+fn metrics_are_finite_for_black_references_and_huge_values() {
+    let dir = scratch("diff_finite");
+    let big = f32::MAX / 2.0;
+    let max = f32::MAX;
+    let cases: [(&str, Film, Film); 8] = [
+        (
+            "max vs -max",
+            film(9, 7, |_, _| Vec3::splat(max)),
+            film(9, 7, |_, _| Vec3::splat(-max)),
+        ),
+        (
+            "max vs black",
+            film(9, 7, |x, _| Vec3::new(max, 0.0, x as f32)),
+            film(9, 7, |_, _| Vec3::ZERO),
+        ),
+        (
+            "black vs max",
+            film(9, 7, |_, _| Vec3::ZERO),
+            film(9, 7, |x, _| Vec3::new(max, max, if x > 3 { max } else { 1.0 })),
+        ),
+        ("black vs black", film(9, 7, |_, _| Vec3::ZERO), film(9, 7, |_, _| Vec3::ZERO)),
+        (
+            "lit vs black",
+            film(9, 7, |x, y| Vec3::splat((x + y) as f32)),
+            film(9, 7, |_, _| Vec3::ZERO),
+        ),
+        (
+            "huge vs huge",
+            film(9, 7, |x, _| Vec3::splat(big * (1.0 - x as f32 / 20.0))),
+            film(9, 7, |_, _| Vec3::splat(big)),
+        ),
+        (
+            "huge vs black",
+            film(9, 7, |_, _| Vec3::splat(big)),
+            film(9, 7, |_, _| Vec3::ZERO),
+        ),
+        (
+            "tiny vs huge",
+            film(9, 7, |_, _| Vec3::splat(1e-30)),
+            film(9, 7, |x, y| Vec3::splat(if (x + y) % 2 == 0 { big } else { 0.0 })),
+        ),
+    ];
+    for (i, (what, a, b)) in cases.iter().enumerate() {
+        let (pa, pb) = (dir.join(format!("a{i}.exr")), dir.join(format!("b{i}.exr")));
+        write_exr(&pa, a, &[]).expect("write");
+        write_exr(&pb, b, &[]).expect("write");
+        let text = manylight().arg("diff").arg(&pa).arg(&pb).run_ok();
+        let text = String::from_utf8_lossy(&text.stdout).to_lowercase();
+        assert!(
+            !text.contains("nan") && !text.contains("inf"),
+            "{what}: non-finite metric in\n{text}"
+        );
+        let (v, _) = json(&pa, &pb);
+        // A black reference scales the errors by the image's own mean brightness.
+        let mean = v["mean_rel_error"].as_f64().unwrap_or(f64::NAN);
+        match *what {
+            "black vs black" => assert_eq!(mean, 0.0, "{what}"),
+            "lit vs black" => assert!((mean - 100.0).abs() < 1e-9, "{what}: {mean}"),
+            _ => {}
+        }
+        let obj = v.as_object().expect("object");
+        for (key, value) in obj {
+            let numbers: Vec<&serde_json::Value> = match value {
+                serde_json::Value::Array(a) => a.iter().collect(),
+                v => vec![v],
+            };
+            for n in numbers {
+                let optional = key == "reference_downsampled"
+                    || (!manylight::film::flip::AVAILABLE && key.ends_with("flip"));
+                let defined = !(n.is_null() && optional);
+                if defined {
+                    let x = n.as_f64().unwrap_or(f64::NAN);
+                    assert!(x.is_finite(), "{what}: {key} = {n}");
+                }
+            }
+        }
+    }
+}

@@ -6,7 +6,10 @@
 //! With `a` the test image, `b` the reference, `s(p) = |p.r| + |p.g| + |p.b|` and `N` pixels:
 //!
 //! - **guard** `g = max(0.01 · mean_p s(b_p), 1e-12)`, the mean taken over pixels finite in
-//!   both images. The absolute floor keeps an all-black reference finite.
+//!   both images. **A black reference** (`mean_p s(b_p) = 0`) takes the guard from the image
+//!   instead, `g = max(0.01 · mean_p s(a_p), 1e-12)`: a black image then scores 0 everywhere,
+//!   and a lit one scores each pixel's brightness in units of 1% of its own mean (a mean of
+//!   100 for any lit image), where the true relative error would be infinite.
 //! - **per-pixel relative error** `e_p = Σ_c |a_c − b_c| / max(s(b_p), g)`: a pixel black in
 //!   both images scores 0, and near-black reference pixels are compared against 1% of the mean
 //!   brightness instead of their own tiny value, so they cannot dominate the statistics.
@@ -49,7 +52,8 @@
 //! and is left out of `rmse`, `rel_rmse` and the guard. `nonfinite_a` and `nonfinite_b` count
 //! such pixels in each image.
 //!
-//! All sums are in f64.
+//! All differences and sums are in f64, so values near the largest `f32` give finite
+//! metrics: no metric is ever NaN or infinite.
 
 use std::path::Path;
 
@@ -183,6 +187,13 @@ fn abs_sum(p: Vec3) -> f64 {
     p.x + p.y + p.z
 }
 
+/// `Σ_c |a_c − b_c|`, subtracted in f64 (an `f32` difference of two values near the
+/// largest `f32` overflows to infinity).
+fn abs_sum_diff(a: Vec3, b: Vec3) -> f64 {
+    let d = (a.as_dvec3() - b.as_dvec3()).abs();
+    d.x + d.y + d.z
+}
+
 /// Per-pixel relative errors `e_p` and the guard, after checking the shapes.
 pub fn relative_errors(a: &Film, b: &Film) -> Result<(Vec<f64>, f64), DiffError> {
     a.check_shape().map_err(|reason| DiffError::Malformed {
@@ -208,12 +219,26 @@ pub fn relative_errors(a: &Film, b: &Film) -> Result<(Vec<f64>, f64), DiffError>
         .filter(|(pa, pb)| finite(pa, pb))
         .fold((0.0, 0usize), |(s, n), (_, pb)| (s + abs_sum(*pb), n + 1));
     let mean_b = if count > 0 { sum / count as f64 } else { 0.0 };
-    let guard = (GUARD_FRACTION * mean_b).max(ABSOLUTE_FLOOR);
+    // A black reference: the image's own brightness sets the scale (module docs).
+    let scale = if mean_b > 0.0 {
+        mean_b
+    } else {
+        let sum_a: f64 = pairs()
+            .filter(|(pa, pb)| finite(pa, pb))
+            .map(|(pa, _)| abs_sum(*pa))
+            .sum();
+        if count > 0 {
+            sum_a / count as f64
+        } else {
+            0.0
+        }
+    };
+    let guard = (GUARD_FRACTION * scale).max(ABSOLUTE_FLOOR);
 
     let errors = pairs()
         .map(|(pa, pb)| {
             if finite(pa, pb) {
-                abs_sum(*pa - *pb) / abs_sum(*pb).max(guard)
+                abs_sum_diff(*pa, *pb) / abs_sum(*pb).max(guard)
             } else {
                 1.0
             }
@@ -648,9 +673,9 @@ mod tests {
         ] {
             assert!(v.is_finite() && v > 0.0, "{v}");
         }
-        assert!(serde_json::to_string(&m)
-            .unwrap()
-            .contains("\"guard\":1e-12"));
+        // The guard comes from the image: 1% of its mean brightness 1.5/12.
+        assert!(close(m.guard, 0.01 * 1.5 / 12.0, 1e-15), "{}", m.guard);
+        assert!(close(m.mean_rel_error, 100.0, 1e-9), "{}", m.mean_rel_error);
     }
 
     #[test]
