@@ -165,6 +165,10 @@ const MUST_AGREE: [&str; 5] = [
     keys::SCENE_HASH,
 ];
 
+/// The input digests ([`crate::provenance::INPUTS_KEY`]) are compared before
+/// `MUST_AGREE[INPUTS_AFTER]`: after the seed and the method.
+const INPUTS_AFTER: usize = 2;
+
 /// Metadata that changes from part to part (or run to run) and is left out of the merged
 /// image's header.
 const PER_PART: [&str; 5] = [
@@ -210,6 +214,13 @@ struct Part {
     region: Region,
     /// Channels besides R, G, B (auxiliary layers), sorted.
     extra: Vec<String>,
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .unwrap_or(p.as_os_str())
+        .to_string_lossy()
+        .into_owned()
 }
 
 fn get<'a>(meta: &'a [(String, String)], name: &str) -> Option<&'a str> {
@@ -310,7 +321,8 @@ pub struct Merged {
 }
 
 /// Reads the partial images `parts`, checks that they are exactly the `N` parts of one
-/// render (same scene, seed, method, settings and VPL set; each part's region the one
+/// render (same scene, seed, method, settings and VPL set, every input file with the same
+/// SHA-256 digest; each part's region the one
 /// [`partition`] gives it; no part twice, none missing) and returns the assembled film
 /// with its auxiliary channels (every part must hold the same ones) and the metadata the
 /// parts share. Errors name the offending file.
@@ -337,7 +349,24 @@ pub fn merge(parts: &[PathBuf]) -> Result<Merged> {
                 p.n, p.full.0, p.full.1, p0.n, p0.full.0, p0.full.1
             )));
         }
-        for name in MUST_AGREE {
+        let inputs = |p: &Part| {
+            get(&p.meta, crate::provenance::INPUTS_KEY)
+                .and_then(crate::provenance::parse_inputs_json)
+                .unwrap_or_default()
+        };
+        for (i, name) in MUST_AGREE.into_iter().enumerate() {
+            // After the seed and the method, the inputs: an edited texture, mesh or
+            // included file causes the differences of the hashes that follow.
+            if i == INPUTS_AFTER {
+                if let Some(why) = crate::provenance::inputs_differ(
+                    &inputs(p),
+                    &inputs(p0),
+                    &format!("by {}", file_name(&p.path)),
+                    &format!("by {}", file_name(&p0.path)),
+                ) {
+                    return Err(clash(why));
+                }
+            }
             let (a, b) = (get(&p.meta, name), get(&p0.meta, name));
             if a != b {
                 // Values are shown escaped: they may hold any text, newlines included.

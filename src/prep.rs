@@ -7,7 +7,7 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `MLPREP\0\x01` (version 1) |
+//! | 8 | magic `MLPREP\0\x02` (version 2) |
 //! | 8 | `u64` [`scene_hash`] of the scene it was prepared for |
 //! | 8 | `u64` seed |
 //! | 8 | `u64` length `L` of the VPL file that follows |
@@ -15,6 +15,11 @@
 //! | 8 | `u64` length `T` of the light-tree section (0: no trees) |
 //! | 8 | `u64` FNV-1a hash of the tree section (guards against corruption) |
 //! | `T` | per kind (omni, oriented, directional): `u64` root (`u64::MAX`: none), `u64` node count, nodes of 64 bytes (16 little-endian `f32`/`u32` in [`LightNode`] field order) |
+//! | 8 | `u64` length `I` of the input list |
+//! | `I` | the scene's input files when it was prepared: a JSON list of `{path, sha256}` (paths through [`crate::provenance::escape_os`]) |
+//!
+//! A render that loads a preparation hashes the scene's inputs again and refuses the
+//! preparation when one differs (a texture or an included file edited since), naming it.
 //!
 //! The light trees (`prepare --light-tree`) pay for Lightcuts: on the Cornell box with
 //! 10⁶ VPLs building them takes ~4.8 s against ~0.5 s for generating the VPLs. They are
@@ -26,9 +31,11 @@ use crate::light::tree::{Kind, LightNode, LightTree, LightTrees};
 use crate::light::{io, LightSet};
 use crate::part::Fnv;
 use crate::scene::Scene;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8; 8] = b"MLPREP\0\x01";
+const MAGIC: &[u8; 8] = b"MLPREP\0\x02";
+/// The magic of version 1, which recorded no input digests.
+const MAGIC_V1: &[u8; 8] = b"MLPREP\0\x01";
 
 /// A stable hash of what determines the VPLs and the gather points: the scene file's
 /// bytes, the loaded geometry (so edited OBJ files count), the camera and the `[vpl]`
@@ -198,6 +205,8 @@ pub fn stage(
 ) -> Result<()> {
     let vpls = io::encode(set);
     let tree_bytes = trees.map(encode_trees).unwrap_or_default();
+    let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
+    let inputs = crate::provenance::inputs_json(&crate::provenance::hash_inputs(&paths)?);
     let mut bytes = Vec::with_capacity(48 + vpls.len() + tree_bytes.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&scene_hash(scene).to_le_bytes());
@@ -207,6 +216,8 @@ pub fn stage(
     bytes.extend_from_slice(&(tree_bytes.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&Fnv::default().bytes(&tree_bytes).finish().to_le_bytes());
     bytes.extend_from_slice(&tree_bytes);
+    bytes.extend_from_slice(&(inputs.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(inputs.as_bytes());
     out.stage(path, |w| {
         std::io::Write::write_all(w, &bytes).map_err(Into::into)
     })?;
@@ -229,6 +240,12 @@ pub fn vpl_bytes(path: &Path) -> Option<u64> {
 pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)> {
     let bytes = crate::input::read(path)?;
     let bad = |m: String| Error::input(path, None, m);
+    if bytes.len() >= 8 && &bytes[..8] == MAGIC_V1 {
+        return Err(bad(
+            "a preparation of an earlier version, which did not record its inputs; run `manylight prepare` again"
+                .into(),
+        ));
+    }
     if bytes.len() < 32 || &bytes[..8] != MAGIC {
         return Err(bad(
             "not a preparation (expected a file written by `manylight prepare`)".into(),
@@ -263,10 +280,34 @@ pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)
     let set = io::decode(&bytes[32..vpl_end], path)?;
     let tree_len = u64_at(vpl_end).ok_or_else(truncated)?;
     let tree_hash = u64_at(vpl_end + 8).ok_or_else(truncated)?;
-    let tree_bytes = &bytes[vpl_end + 16..];
-    if tree_len != tree_bytes.len() as u64 || Fnv::default().bytes(tree_bytes).finish() != tree_hash
-    {
+    let tree_end = usize::try_from(tree_len)
+        .ok()
+        .and_then(|l| l.checked_add(vpl_end + 16))
+        .filter(|&e| e <= bytes.len())
+        .ok_or_else(truncated)?;
+    let tree_bytes = &bytes[vpl_end + 16..tree_end];
+    if Fnv::default().bytes(tree_bytes).finish() != tree_hash {
         return Err(truncated());
+    }
+    let input_len = u64_at(tree_end).ok_or_else(truncated)?;
+    let recorded = &bytes[tree_end + 8..];
+    if input_len != recorded.len() as u64 {
+        return Err(truncated());
+    }
+    let recorded = std::str::from_utf8(recorded)
+        .ok()
+        .and_then(crate::provenance::parse_inputs_json)
+        .ok_or_else(truncated)?;
+    let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
+    let now = crate::provenance::hash_inputs(&paths)?;
+    let now: Vec<(String, String)> = now
+        .iter()
+        .map(|i| (crate::provenance::escape_path(&i.path), i.sha256.clone()))
+        .collect();
+    if let Some(why) = crate::provenance::inputs_differ(&recorded, &now, "when prepared", "now") {
+        return Err(bad(format!(
+            "prepared from other inputs: {why}; run `manylight prepare` again"
+        )));
     }
     let trees = if tree_bytes.is_empty() {
         None

@@ -5,16 +5,54 @@
 use crate::error::{Error, Result};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
+use std::ffi::OsStr;
 use std::io::Read;
+use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
+
+/// The EXR attribute holding the [`inputs_json`] of a render's inputs.
+pub const INPUTS_KEY: &str = "manylight.inputs";
 
 /// The version of the stats JSON's layout; raised when a key changes meaning or goes.
 pub const SCHEMA_VERSION: u32 = 2;
 
+/// `s` as text without loss: valid UTF-8 is kept as it is except that a backslash is
+/// doubled, and each byte that is not part of valid UTF-8 becomes `\xHH` (upper-case
+/// hex). Decoding `\\` and `\xHH` gives the original bytes back, so a file name that is
+/// not UTF-8 (`sc\xFFene.toml`) can be recorded in JSON and EXR attributes, which hold
+/// only UTF-8 text.
+pub fn escape_os(s: &OsStr) -> String {
+    let mut out = String::with_capacity(s.len());
+    for chunk in s.as_bytes().utf8_chunks() {
+        for c in chunk.valid().chars() {
+            if c == '\\' {
+                out.push_str("\\\\");
+            } else {
+                out.push(c);
+            }
+        }
+        for b in chunk.invalid() {
+            out.push_str(&format!("\\x{b:02X}"));
+        }
+    }
+    out
+}
+
+/// [`escape_os`] of a path.
+pub fn escape_path(p: &Path) -> String {
+    escape_os(p.as_os_str())
+}
+
+fn serialize_path<S: serde::Serializer>(p: &Path, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(&escape_path(p))
+}
+
 /// One input file and its digest.
 #[derive(Clone, Debug, Serialize)]
 pub struct InputHash {
+    /// Serialized through [`escape_os`], so that any file name can be recorded.
+    #[serde(serialize_with = "serialize_path")]
     pub path: PathBuf,
     pub bytes: u64,
     /// Lower-case hex, as `sha256sum` prints it.
@@ -27,6 +65,7 @@ pub struct Provenance {
     pub version: &'static str,
     /// The git commit the binary was built from (`-modified` when the tree had changes).
     pub commit: &'static str,
+    /// The arguments, each through [`escape_os`].
     pub command_line: Vec<String>,
     pub host: String,
     pub threads: usize,
@@ -112,6 +151,56 @@ pub fn hash_inputs(inputs: &[&Path]) -> Result<Vec<InputHash>> {
     Ok(hashed)
 }
 
+/// The JSON list `[{"path": …, "sha256": …}]` of `inputs` (the EXR attribute
+/// `manylight.inputs` and the input list of a preparation).
+pub fn inputs_json(inputs: &[InputHash]) -> String {
+    let list: Vec<serde_json::Value> = inputs
+        .iter()
+        .map(|i| serde_json::json!({ "path": escape_path(&i.path), "sha256": i.sha256 }))
+        .collect();
+    serde_json::Value::from(list).to_string()
+}
+
+/// The `(path, sha256)` pairs of an [`inputs_json`] text; `None` when it is not one.
+pub fn parse_inputs_json(text: &str) -> Option<Vec<(String, String)>> {
+    let list: Vec<serde_json::Value> = serde_json::from_str(text).ok()?;
+    list.iter()
+        .map(|v| {
+            Some((
+                v["path"].as_str()?.to_string(),
+                v["sha256"].as_str()?.to_string(),
+            ))
+        })
+        .collect()
+}
+
+/// The first difference between two input lists (in the order the scene read them), as
+/// words: which input differs or is read by one and not the other, `in_a` and `in_b`
+/// saying whose list is whose ("in p0.exr", "when prepared"). `None` when every input has
+/// the same digest in both (a path may differ: the same contents moved).
+pub fn inputs_differ(
+    a: &[(String, String)],
+    b: &[(String, String)],
+    in_a: &str,
+    in_b: &str,
+) -> Option<String> {
+    let short = |d: &str| d.get(..12).unwrap_or(d).to_string();
+    (0..a.len().max(b.len())).find_map(|i| match (a.get(i), b.get(i)) {
+        (Some((pa, da)), Some((pb, db))) if da != db => Some(if pa == pb {
+            format!(
+                "input {pa} differs (sha256 {}… {in_a}, {}… {in_b})",
+                short(da),
+                short(db)
+            )
+        } else {
+            format!("input {pa} {in_a} is {pb}, with other contents, {in_b}")
+        }),
+        (Some((pa, _)), None) => Some(format!("input {pa} is read {in_a} but not {in_b}")),
+        (None, Some((pb, _))) => Some(format!("input {pb} is read {in_b} but not {in_a}")),
+        _ => None,
+    })
+}
+
 impl Provenance {
     /// The provenance of a run that started at `start` and read the files `hashed`
     /// ([`hash_inputs`], taken when they were read).
@@ -119,7 +208,7 @@ impl Provenance {
         Provenance {
             version: env!("CARGO_PKG_VERSION"),
             commit: env!("MANYLIGHT_COMMIT"),
-            command_line: std::env::args().collect(),
+            command_line: std::env::args_os().map(|a| escape_os(&a)).collect(),
             host: host(),
             threads: rayon::current_num_threads(),
             start: rfc3339(start),
@@ -132,21 +221,13 @@ impl Provenance {
     /// The EXR attributes: `manylight.version`, `.commit`, `.host`, `.start`, `.end` and
     /// `manylight.inputs` (a JSON list of `{path, sha256}`).
     pub fn exr_metadata(&self) -> Vec<(String, String)> {
-        let inputs: Vec<serde_json::Value> = self
-            .inputs
-            .iter()
-            .map(|i| serde_json::json!({ "path": i.path, "sha256": i.sha256 }))
-            .collect();
         vec![
             ("manylight.version".into(), self.version.into()),
             ("manylight.commit".into(), self.commit.into()),
             ("manylight.host".into(), self.host.clone()),
             ("manylight.start".into(), self.start.clone()),
             ("manylight.end".into(), self.end.clone()),
-            (
-                "manylight.inputs".into(),
-                serde_json::Value::from(inputs).to_string(),
-            ),
+            (INPUTS_KEY.into(), inputs_json(&self.inputs)),
         ]
     }
 }
@@ -163,6 +244,38 @@ mod tests {
         // 2000-02-29 12:34:56 UTC (a leap day), and 2026-12-17 02:49:34 UTC.
         assert_eq!(at(951_827_696), "2000-02-29T12:34:56Z");
         assert_eq!(at(1_797_475_774), "2026-12-17T02:49:34Z");
+    }
+
+    #[test]
+    fn escaped_names_keep_every_byte() {
+        let raw: &[u8] = b"a\\b\xffc\xe2\x82\xac.toml";
+        let e = escape_os(OsStr::from_bytes(raw));
+        assert_eq!(e, "a\\\\b\\xFFc\u{20ac}.toml");
+        // Decoding gives the bytes back.
+        let mut back = Vec::new();
+        let mut rest = e.as_bytes();
+        while let Some((&b, tail)) = rest.split_first() {
+            match (b, tail) {
+                (b'\\', [b'\\', t @ ..]) => {
+                    back.push(b'\\');
+                    rest = t;
+                }
+                (b'\\', [b'x', h, l, t @ ..]) => {
+                    let hex = std::str::from_utf8(&[*h, *l]).expect("hex").to_string();
+                    back.push(u8::from_str_radix(&hex, 16).expect("hex"));
+                    rest = t;
+                }
+                _ => {
+                    back.push(b);
+                    rest = tail;
+                }
+            }
+        }
+        assert_eq!(back, raw);
+        assert_eq!(
+            escape_os(OsStr::new("plain/scene.toml")),
+            "plain/scene.toml"
+        );
     }
 
     #[test]

@@ -460,3 +460,104 @@ fn parts_are_placed_in_the_whole_image_and_merge_with_their_layers() {
     );
     assert!(!d.join("bad.exr").exists());
 }
+
+/// Parts rendered before and after an input changed never merge, and a preparation made
+/// before it is refused: an edit that leaves the VPLs and the scene file as they were (a
+/// comment in the MTL file) still changes an input's digest, and both refusals name that
+/// file. Editing a material the same way is refused too.
+#[test]
+fn parts_and_preparations_of_edited_inputs_are_refused() {
+    let d = scratch("parts_edited_inputs");
+    cornell_obj_and_scene(&d);
+    let run = |args: &[&str]| {
+        let out = manylight()
+            .args(args)
+            .args(["--width", "16", "--height", "8", "--vpls", "200", "-q"])
+            .current_dir(&d)
+            .output()
+            .expect("run manylight");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let ok = |args: &[&str]| {
+        let (code, err) = run(args);
+        assert_eq!(code, Some(0), "{args:?}: {err}");
+    };
+    let refused = |args: &[&str], needles: &[&str]| {
+        let (code, err) = run(args);
+        assert_eq!(code, Some(2), "{args:?} should fail: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: one line: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+        }
+    };
+    let merge = |a: &str, b: &str| {
+        let out = manylight()
+            .args(["merge", a, b, "-o", "merged.exr"])
+            .current_dir(&d)
+            .output()
+            .expect("run manylight");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    ok(&["prepare", "scene.toml", "-o", "prep.bin"]);
+    ok(&["render", "scene.toml", "--part", "0/2", "-o", "p0.exr"]);
+    ok(&[
+        "render",
+        "scene.toml",
+        "--load-prep",
+        "prep.bin",
+        "--part",
+        "0/2",
+        "-o",
+        "q0.exr",
+    ]);
+    let mtl = d.join("CornellBox-Original.mtl");
+    let text = std::fs::read_to_string(&mtl).expect("mtl");
+    std::fs::write(&mtl, format!("{text}\n# edited\n")).expect("edit");
+    refused(
+        &[
+            "render",
+            "scene.toml",
+            "--load-prep",
+            "prep.bin",
+            "-o",
+            "bad.exr",
+        ],
+        &["prep.bin", "CornellBox-Original.mtl", "differs", "prepare"],
+    );
+    ok(&["render", "scene.toml", "--part", "1/2", "-o", "p1.exr"]);
+    let (code, err) = merge("p0.exr", "p1.exr");
+    assert_eq!(code, Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    for n in ["p1.exr", "p0.exr", "CornellBox-Original.mtl", "differs"] {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+    // A material edited between the parts.
+    std::fs::write(&mtl, text.replacen("Kd", "Kd 0.5 0.5 0.5\n#", 1)).expect("edit");
+    ok(&["render", "scene.toml", "--part", "1/2", "-o", "r1.exr"]);
+    let (code, err) = merge("p0.exr", "r1.exr");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("CornellBox-Original.mtl"), "{err}");
+    // Unedited again: the parts merge.
+    std::fs::write(&mtl, &text).expect("restore");
+    ok(&["render", "scene.toml", "--part", "1/2", "-o", "s1.exr"]);
+    let (code, err) = merge("p0.exr", "s1.exr");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!d.join("bad.exr").exists());
+}
+
+/// The Cornell box OBJ/MTL and its scene file, copied into `dir`.
+fn cornell_obj_and_scene(dir: &std::path::Path) {
+    for f in [
+        "CornellBox-Original.obj",
+        "CornellBox-Original.mtl",
+        "scene.toml",
+    ] {
+        std::fs::copy(repo().join("scenes/cornell_mcguire").join(f), dir.join(f)).expect("copy");
+    }
+}
