@@ -13,7 +13,7 @@ fn main() -> ExitCode {
     if let Err(e) = manylight::output::install_signal_cleanup("manylight") {
         eprintln!("manylight: warning: cannot watch for signals: {e}");
     }
-    let cli = match Cli::try_parse() {
+    let mut cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // `--help`, `--version`, and help for a bare `manylight`, are printed as clap has them.
         Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
@@ -25,23 +25,36 @@ fn main() -> ExitCode {
         // to the help of the subcommand it was given to (clap's usage block would bury it).
         Err(e) => {
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or_default();
+            let mut lines = text.lines();
+            let mut first = lines.next().unwrap_or_default().to_string();
+            // "the following required arguments were not provided:" lists them below.
+            if first.ends_with(':') {
+                let listed: Vec<&str> = lines
+                    .take_while(|l| !l.trim().is_empty())
+                    .map(str::trim)
+                    .collect();
+                first = format!("{} {}", first, listed.join(", "));
+            }
             let cmd = Cli::command();
-            let sub = std::env::args().skip(1).find(|a| {
+            // Arguments are read as `OsString`: a file name need not be UTF-8.
+            let sub = std::env::args_os().skip(1).find_map(|a| {
+                let a = a.to_str()?;
                 cmd.get_subcommands()
-                    .any(|s| s.get_name() == a || s.get_all_aliases().any(|n| n == a))
+                    .find(|s| s.get_name() == a || s.get_all_aliases().any(|n| n == a))
+                    .map(|s| s.get_name().to_string())
             });
             let help = sub.map_or("manylight --help".to_string(), |s| {
                 format!("manylight {s} --help")
             });
             eprintln!(
                 "manylight: error: {} (see '{help}')",
-                first.strip_prefix("error: ").unwrap_or(first)
+                first.strip_prefix("error: ").unwrap_or(&first)
             );
             return ExitCode::from(2);
         }
     };
-    manylight::logging::init(cli.command.quiet(), cli.verbose);
+    cli.propagate_quiet();
+    manylight::logging::init(cli.quiet, cli.verbose);
     match cli.threads {
         Some(n) => {
             if let Err(e) = manylight::pool::init(n) {

@@ -105,7 +105,7 @@ impl RenderReport {
             target_error: out.pilot.clone(),
             spot: cfg.spot_mode(),
             backend: out.backend,
-            scene: scene.path.display().to_string(),
+            scene: crate::provenance::escape_path(&scene.path),
             width: out.film.width,
             height: out.film.height,
             spp: cfg.spp,

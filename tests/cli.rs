@@ -721,3 +721,168 @@ fn log_levels_follow_quiet_verbose_and_rust_log() {
     let env = run(&["-v"], Some("error"));
     assert!(!summary(&env) && !warning(&env) && !timings(&env), "{env}");
 }
+
+/// File names need not be UTF-8: a scene, its outputs, parts and diff inputs named with a
+/// byte that is not UTF-8 render, merge, diff and show `info` without a panic, and the
+/// stats and EXR metadata record the names losslessly (`\xFF` for the byte).
+#[test]
+fn names_that_are_not_utf8_render_merge_and_diff() {
+    use std::ffi::OsStr;
+    use std::os::unix::ffi::OsStrExt;
+    let dir = scratch("not_utf8");
+    cornell_obj(&dir);
+    let name = |s: &[u8]| OsStr::from_bytes(s).to_os_string();
+    let scene = name(b"sc\xffene.toml");
+    let text = format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 50\n");
+    std::fs::write(dir.join(&scene), text).expect("scene");
+    let run = |args: &[&OsStr]| {
+        let out = manylight()
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        out
+    };
+    let s = OsStr::new;
+    let (full, stats) = (name(b"f\xff.exr"), name(b"st\xff.json"));
+    run(&[
+        s("render"),
+        &scene,
+        s("-q"),
+        s("-o"),
+        &full,
+        s("--stats"),
+        &stats,
+    ]);
+    let (p0, p1, merged) = (name(b"p\xff0.exr"), name(b"p\xff1.exr"), name(b"m\xff.exr"));
+    for (k, p) in [("0/2", &p0), ("1/2", &p1)] {
+        run(&[s("render"), &scene, s("-q"), s("--part"), s(k), s("-o"), p]);
+    }
+    run(&[s("merge"), &p0, &p1, s("-o"), &merged]);
+    run(&[s("diff"), s("--exact"), &merged, &full]);
+    run(&[s("diff"), &merged, &full]);
+    let info = run(&[s("info"), &scene]);
+    assert!(String::from_utf8_lossy(&info.stdout).contains("triangles"));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join(&stats)).expect("stats")).expect("json");
+    let line = json["provenance"]["command_line"].to_string();
+    assert!(
+        line.contains(r"sc\\xFFene.toml") && line.contains(r"st\\xFF.json"),
+        "{line}"
+    );
+    assert_eq!(json["scene"], r"sc\xFFene.toml");
+    let meta = manylight::film::read_exr_metadata(&dir.join(&full)).expect("metadata");
+    let inputs = meta
+        .iter()
+        .find(|(k, _)| k == "manylight.inputs")
+        .map(|(_, v)| v.clone())
+        .expect("inputs attribute");
+    assert!(inputs.contains(r"sc\\xFFene.toml"), "{inputs}");
+}
+
+/// A knob and a target for it cannot both hold: `--target-error` with the method's own
+/// knob flag is refused, naming both (each method with a knob flag, from the table).
+#[test]
+fn a_target_and_the_knob_it_chooses_are_refused_together() {
+    let scene = repo().join("scenes/cornell_mcguire/scene.toml");
+    let mut checked = 0;
+    for m in manylight::solver::METHODS {
+        let Some(knob) = m.knob else { continue };
+        for flag in knob.flags {
+            let value = if *flag == "error" { "0.02" } else { "4" };
+            let res = manylight()
+                .arg("render")
+                .arg(&scene)
+                .args(["--method", m.name, "--target-error", "0.01"])
+                .args([format!("--{flag}"), value.to_string()])
+                .args(["-o", "/dev/null"])
+                .output()
+                .expect("run");
+            let err = String::from_utf8_lossy(&res.stderr);
+            assert_eq!(res.status.code(), Some(2), "{} --{flag}: {err}", m.name);
+            assert_eq!(err.trim().lines().count(), 1, "{err}");
+            assert!(
+                err.contains("--target-error") && err.contains(&format!("--{flag}")),
+                "{err}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "only {checked} knob flags");
+}
+
+/// `-q` and `-v` are global: every subcommand takes them, before or after its name, and
+/// the two together are refused.
+#[test]
+fn every_subcommand_takes_quiet_and_verbose() {
+    let dir = scratch("global_quiet");
+    cornell_obj(&dir);
+    let text = format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 20\n");
+    std::fs::write(dir.join("scene.toml"), text).expect("scene");
+    let run = |args: &[&str]| {
+        manylight()
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .expect("run")
+    };
+    for k in 0..2 {
+        let part = format!("{k}/2");
+        let out = format!("p{k}.exr");
+        let res = run(&["render", "scene.toml", "--part", &part, "-o", &out, "-q"]);
+        assert!(res.status.success() && res.stderr.is_empty());
+    }
+    for flag in ["-q", "-v", "--quiet", "--verbose"] {
+        for args in [
+            vec!["merge", "p0.exr", "p1.exr", "-o", "m.exr", flag],
+            vec![flag, "merge", "p0.exr", "p1.exr", "-o", "m.exr"],
+            vec!["diff", "m.exr", "p0.exr", flag],
+            vec!["info", "scene.toml", flag],
+            vec!["prepare", "scene.toml", "-o", "prep.bin", flag],
+        ] {
+            let res = run(&args);
+            let err = String::from_utf8_lossy(&res.stderr);
+            // diff of a whole image against a part: a clear size error, not a flag error.
+            let expected = if args.contains(&"diff") { 2 } else { 0 };
+            assert_eq!(res.status.code(), Some(expected), "{args:?}: {err}");
+            assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+            if flag.contains('q') && expected == 0 {
+                assert!(err.is_empty(), "{args:?}: quiet, yet: {err}");
+            }
+        }
+    }
+    let res = run(&["merge", "p0.exr", "p1.exr", "-o", "m.exr", "-q", "-v"]);
+    assert_eq!(res.status.code(), Some(2));
+}
+
+/// `info` speaks plainly: no Rust debug text (`None`, `Some(…)`, `Vec3(…)`) for any bundled
+/// scene.
+#[test]
+fn info_shows_no_debug_text() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir(repo().join("scenes"))
+        .expect("scenes")
+        .flatten()
+    {
+        for name in ["scene.toml", "scene.pbrt", "scene.xml"] {
+            let scene = entry.path().join(name);
+            if !scene.is_file() {
+                continue;
+            }
+            let res = manylight().arg("info").arg(&scene).run_ok();
+            let text = String::from_utf8_lossy(&res.stdout);
+            for debug in ["None", "Some(", "Vec3(", "Rgb("] {
+                assert!(
+                    !text.contains(debug),
+                    "{}: {debug} in\n{text}",
+                    scene.display()
+                );
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen >= 5, "only {seen} bundled scenes");
+}

@@ -162,7 +162,10 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let meta = |what: String| {
         vec![
             ("manylight.sweep".to_string(), what),
-            ("manylight.scene".to_string(), a.scene.display().to_string()),
+            (
+                "manylight.scene".to_string(),
+                crate::provenance::escape_path(&a.scene),
+            ),
             ("manylight.seed".to_string(), scene.vpl.seed.to_string()),
             ("manylight.vpls".to_string(), lights.len().to_string()),
             ("manylight.backend".to_string(), vis.name().to_string()),

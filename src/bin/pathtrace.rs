@@ -65,10 +65,15 @@ fn main() -> ExitCode {
         let mut files = manylight::output::Outputs::new();
         files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
         files.declare(&a.out, manylight::output::Kind::Exr)?;
-        let png = a
-            .png
-            .as_ref()
-            .map(|p| p.clone().unwrap_or_else(|| a.out.with_extension("png")));
+        let png = a.png.as_ref().map(|p| {
+            p.clone().unwrap_or_else(|| {
+                if manylight::output::is_discard(&a.out) {
+                    a.out.clone()
+                } else {
+                    a.out.with_extension("png")
+                }
+            })
+        });
         if let Some(p) = &png {
             files.declare(p, manylight::output::Kind::Png)?;
         }
@@ -87,7 +92,10 @@ fn main() -> ExitCode {
         let meta = vec![
             ("manylight.method".to_string(), "pathtrace".to_string()),
             ("manylight.spp".to_string(), a.spp.to_string()),
-            ("manylight.scene".to_string(), a.scene.display().to_string()),
+            (
+                "manylight.scene".to_string(),
+                manylight::provenance::escape_path(&a.scene),
+            ),
         ];
         manylight::film::stage_exr(&mut files, &a.out, &film, &meta)?;
         if let Some(p) = &png {
