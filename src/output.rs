@@ -5,7 +5,9 @@
 //!
 //! - a name whose extension says another format than the one written (`--out x.png`);
 //! - an existing path that is not a regular file (directory, device, FIFO, socket) or a
-//!   symbolic link to nothing;
+//!   symbolic link to nothing, except the null device (`/dev/null`, or a link to it): an
+//!   output there is written through the device, which discards it (no temporary, no
+//!   rename, whatever its name), so that a run can be timed or an output dropped;
 //! - a path that is, or links to, one of the inputs or another output: the same canonical
 //!   path, or the same device and inode (hard links).
 //!
@@ -101,6 +103,10 @@ struct Declared {
     id: Identity,
     /// The nearest existing directory above the target (its parent when that exists).
     anchor: PathBuf,
+    /// The target is the null device: written through, never replaced.
+    discard: bool,
+    /// The flag that named it (`--png`), or empty.
+    role: &'static str,
 }
 
 /// A temporary file in the anchor directory: unnamed (Linux `O_TMPFILE`) or a hidden
@@ -121,6 +127,8 @@ pub struct Outputs {
     inputs: Vec<Identity>,
     declared: Vec<Declared>,
     staged: Vec<Staged>,
+    /// Declared outputs (indices) already written to the null device.
+    discarded: Vec<usize>,
 }
 
 fn refuse(path: &Path, reason: impl Into<String>) -> FilmError {
@@ -172,6 +180,18 @@ fn require_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FilmError> {
     ))
 }
 
+/// Whether `meta` (of a followed path) is the null device, Linux's character device 1:3.
+fn is_null_device(meta: &fs::Metadata) -> bool {
+    let dev = meta.rdev();
+    meta.file_type().is_char_device() && rustix::fs::major(dev) == 1 && rustix::fs::minor(dev) == 3
+}
+
+/// Whether `path` names the null device (following symbolic links): an output there is
+/// discarded ([module docs](self)).
+pub fn is_discard(path: &Path) -> bool {
+    fs::metadata(path).is_ok_and(|m| is_null_device(&m))
+}
+
 fn identity_of_existing(path: &Path) -> Option<Identity> {
     let meta = fs::metadata(path).ok()?;
     Some(Identity {
@@ -210,6 +230,30 @@ impl Outputs {
     /// Declares an output of `kind` at `path`; see the [module docs](self) for what is refused.
     /// Creates nothing.
     pub fn declare(&mut self, path: &Path, kind: Kind) -> Result<(), FilmError> {
+        self.declare_as(path, kind, "")
+    }
+
+    /// [`Outputs::declare`] for the output the flag `role` (`--stats`) names, so that a
+    /// clash with another output says which two flags name one file.
+    pub fn declare_as(
+        &mut self,
+        path: &Path,
+        kind: Kind,
+        role: &'static str,
+    ) -> Result<(), FilmError> {
+        if is_discard(path) {
+            self.declared.push(Declared {
+                id: Identity {
+                    shown: path.to_path_buf(),
+                    canonical: PathBuf::from("/dev/null"),
+                    inode: None,
+                },
+                anchor: PathBuf::from("/dev"),
+                discard: true,
+                role,
+            });
+            return Ok(());
+        }
         let name = path
             .file_name()
             .ok_or_else(|| refuse(path, "output path has no file name"))?;
@@ -336,12 +380,28 @@ impl Outputs {
         if let Some(i) = self.inputs.iter().find(|i| i.same_file(&id)) {
             return Err(clash_with_input(path, &i.shown));
         }
-        if let Some(d) = self.declared.iter().find(|d| d.id.same_file(&id)) {
+        if let Some(d) = self
+            .declared
+            .iter()
+            .find(|d| !d.discard && d.id.same_file(&id))
+        {
+            let named = |role: &str, p: &Path| {
+                if role.is_empty() {
+                    format!("{}", p.display())
+                } else {
+                    format!("{role} {}", p.display())
+                }
+            };
+            let this = if role.is_empty() {
+                "this output".to_string()
+            } else {
+                role.to_string()
+            };
             return Err(refuse(
                 path,
                 format!(
-                    "is the same file as another output of this run, {}",
-                    d.id.shown.display()
+                    "{this} is the same file as another output of this run, {}",
+                    named(d.role, &d.id.shown)
                 ),
             ));
         }
@@ -349,7 +409,12 @@ impl Outputs {
         let (probe, named) = create_temp(&anchor)
             .map_err(|e| FilmError::io(path, "write in the output directory of", e))?;
         remove_temp(Temp { file: probe, named });
-        self.declared.push(Declared { id, anchor });
+        self.declared.push(Declared {
+            id,
+            anchor,
+            discard: false,
+            role,
+        });
         Ok(())
     }
 
@@ -360,15 +425,33 @@ impl Outputs {
         path: &Path,
         write: impl FnOnce(&mut io::BufWriter<&mut fs::File>) -> Result<(), WriteError>,
     ) -> Result<(), FilmError> {
-        let output = self
-            .declared
-            .iter()
-            .position(|d| d.id.shown == path)
+        // The same device may be named by several outputs: the first not yet written.
+        let named = |i: &usize| self.declared[*i].id.shown == path;
+        let output = (0..self.declared.len())
+            .filter(named)
+            .find(|&i| !self.written(i))
+            .or_else(|| (0..self.declared.len()).find(named))
             .ok_or_else(|| refuse(path, "internal: output written without being declared"))?;
-        if self.staged.iter().any(|s| s.output == output) {
+        if self.written(output) {
             return Err(refuse(path, "internal: output written twice"));
         }
         let d = &self.declared[output];
+        if d.discard {
+            // Written through (so that encoding costs what it would), never created or renamed.
+            let mut file = fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(|e| FilmError::io(path, "open", e))?;
+            let mut w = io::BufWriter::new(&mut file);
+            write(&mut w)
+                .and_then(|()| io::Write::flush(&mut w).map_err(WriteError::from))
+                .map_err(|e| FilmError::Write {
+                    path: path.to_path_buf(),
+                    source: e,
+                })?;
+            self.discarded.push(output);
+            return Ok(());
+        }
         let (file, named) = create_temp(&d.anchor)
             .map_err(|e| FilmError::io(path, "create a temporary file for", e))?;
         // Owned by `self.staged` from here on, so that a failure leaves nothing behind.
@@ -399,6 +482,10 @@ impl Outputs {
         Ok(())
     }
 
+    fn written(&self, output: usize) -> bool {
+        self.discarded.contains(&output) || self.staged.iter().any(|s| s.output == output)
+    }
+
     fn discard_last(&mut self) {
         if let Some(s) = self.staged.pop() {
             remove_temp(s.temp);
@@ -409,7 +496,7 @@ impl Outputs {
     /// [module docs](self). Every declared output must have been staged.
     pub fn commit(mut self) -> Result<(), FilmError> {
         if let Some(d) = (0..self.declared.len())
-            .find(|&i| !self.staged.iter().any(|s| s.output == i))
+            .find(|&i| !self.written(i))
             .map(|i| &self.declared[i])
         {
             return Err(refuse(
@@ -834,7 +921,7 @@ mod tests {
         fs::create_dir(d.join("dir.exr")).expect("mkdir");
         assert!(out.declare(&d.join("dir.exr"), Kind::Exr).is_err());
         let err = out
-            .declare(Path::new("/dev/null"), Kind::Vpl)
+            .declare(Path::new("/dev/zero"), Kind::Vpl)
             .expect_err("device");
         assert!(err.to_string().contains("character device"), "{err}");
         std::os::unix::fs::symlink(d.join("nothing"), d.join("dangling.exr")).expect("symlink");

@@ -200,6 +200,24 @@ fn outputs_that_are_inputs_are_refused_and_the_inputs_survive() {
             .current_dir(&dir),
         &["scene-link.exr", "scene.toml"],
     );
+    // Two flags naming one file, spelled alike: the refusal says which two.
+    expect_refusal(
+        render(&scene)
+            .args(["--method", "lightcuts", "--out", "same.exr"])
+            .args(["--bound-image", "same.exr"])
+            .current_dir(&dir),
+        &[
+            "same.exr: --bound-image is the same file as",
+            "--out same.exr",
+        ],
+    );
+    expect_refusal(
+        manylight()
+            .args(["diff", "first.exr", "first.exr", "--error-image", "e.png"])
+            .args(["--side-by-side", "./e.png"])
+            .current_dir(&dir),
+        &["--side-by-side", "--error-image e.png"],
+    );
     assert_eq!(snapshot(&dir), before);
 }
 
@@ -217,18 +235,41 @@ fn only_regular_files_are_replaced_and_dash_is_standard_output() {
             vec!["pipe.json", "FIFO"],
         ),
         (
-            vec!["--out", "x.exr", "--save-vpls", "/dev/null"],
-            vec!["/dev/null", "character device"],
+            vec!["--out", "x.exr", "--save-vpls", "/dev/zero"],
+            vec!["/dev/zero", "character device"],
         ),
-        (vec!["--out", "/dev/null"], vec!["/dev/null"]),
+        (vec!["--out", "/dev/zero"], vec!["/dev/zero"]),
     ] {
         expect_refusal(render(&scene).args(&args).current_dir(&dir), &names);
     }
+    assert!(!dir.join("x.exr").exists());
+    // The null device discards: every output may go there (directly or through a link),
+    // at once, and it stays the device it was; nothing is created beside it.
+    std::os::unix::fs::symlink("/dev/null", dir.join("null-link.exr")).expect("symlink");
+    let before = snapshot(&dir);
+    let res = render(&scene)
+        .args(["--out", "/dev/null", "--png", "--stats", "/dev/null"])
+        .args(["--save-vpls", "/dev/null", "--method", "lightcuts"])
+        .args(["--cut-image", "/dev/null"])
+        .current_dir(&dir)
+        .output()
+        .expect("run");
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    render(&scene)
+        .args(["--out", "null-link.exr", "--png", "/dev/null"])
+        .current_dir(&dir)
+        .run_ok();
     let null_after = std::fs::metadata("/dev/null").expect("stat /dev/null");
     use std::os::unix::fs::{FileTypeExt, MetadataExt};
     assert!(null_after.file_type().is_char_device());
     assert_eq!(null_before.ino(), null_after.ino());
-    assert!(!dir.join("x.exr").exists());
+    assert_eq!(null_before.rdev(), null_after.rdev());
+    assert!(!Path::new("/dev/null.png").exists());
+    assert_eq!(snapshot(&dir), before, "files created beside the outputs");
     // `--stats -` prints the JSON on standard output.
     let res = render(&scene)
         .args(["--out", "x.exr", "--stats", "-"])

@@ -65,8 +65,13 @@ pub fn run(o: &Options<'_>) -> Result<()> {
     let (a, b, scale) = (o.image, o.reference, o.error_scale);
     let mut files = Outputs::new();
     files.inputs([a, b])?;
-    for p in [o.error_image, o.side_by_side].into_iter().flatten() {
-        files.declare(p, Kind::Png)?;
+    for (p, role) in [
+        (o.error_image, "--error-image"),
+        (o.side_by_side, "--side-by-side"),
+    ] {
+        if let Some(p) = p {
+            files.declare_as(p, Kind::Png, role)?;
+        }
     }
     if !(scale.is_finite() && scale > 0.0) {
         return Err(Error::Usage(format!(

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
     let mut files = Outputs::new();
     files.inputs(parts.iter().map(PathBuf::as_path))?;
-    files.declare(out, Kind::Exr)?;
+    files.declare_as(out, Kind::Exr, "--out")?;
     if let Some(p) = png {
-        files.declare(p, Kind::Png)?;
+        files.declare_as(p, Kind::Png, "--png")?;
     }
     // The merged film and channels (and its PNG) plus one part's at a time.
     let mut e = memory::Estimate::default();

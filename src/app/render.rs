@@ -112,6 +112,19 @@ impl<'a> RenderJob<'a> {
         let scene = Scene::load(&a.scene, &ov)?;
         let method = method_of(a.method, &scene)?;
         let settings = a.methods.settings(method).map_err(Error::Usage)?;
+        if a.target_error.is_some() {
+            // The target chooses the knob: a value given for it would be dropped.
+            if let Some(flag) = method
+                .knob
+                .iter()
+                .flat_map(|k| k.flags)
+                .find(|f| a.methods.given(f))
+            {
+                return Err(Error::Usage(format!(
+                    "--target-error chooses {method}'s --{flag} itself; give one of them, not both"
+                )));
+            }
+        }
         let images = settings.images();
         for (flag, path, name) in [
             ("--cut-image", &a.cut_image, "cut_size"),
@@ -169,10 +182,16 @@ impl<'a> RenderJob<'a> {
             aovs,
         };
         let png = match &target {
-            Target::Image(out) => a
-                .png
-                .as_ref()
-                .map(|p| p.clone().unwrap_or_else(|| out.with_extension("png"))),
+            Target::Image(out) => a.png.as_ref().map(|p| {
+                // `--png` beside a discarded image is discarded too.
+                p.clone().unwrap_or_else(|| {
+                    if crate::output::is_discard(out) {
+                        out.clone()
+                    } else {
+                        out.with_extension("png")
+                    }
+                })
+            }),
             Target::Estimate(_) => None,
         };
         let mut files = Outputs::new();
@@ -180,16 +199,16 @@ impl<'a> RenderJob<'a> {
         files.inputs(a.load_vpls.iter().chain(&a.load_prep).map(PathBuf::as_path))?;
         match &target {
             Target::Image(out) => {
-                files.declare(out, Kind::Exr)?;
-                for (p, kind) in [
-                    (png.as_ref(), Kind::Png),
-                    (a.cut_image.as_ref(), Kind::Png),
-                    (a.bound_image.as_ref(), Kind::Exr),
-                    (a.save_vpls.as_ref(), Kind::Vpl),
-                    (stats_file(&a.stats), Kind::Json),
+                files.declare_as(out, Kind::Exr, "--out")?;
+                for (p, kind, role) in [
+                    (png.as_ref(), Kind::Png, "--png"),
+                    (a.cut_image.as_ref(), Kind::Png, "--cut-image"),
+                    (a.bound_image.as_ref(), Kind::Exr, "--bound-image"),
+                    (a.save_vpls.as_ref(), Kind::Vpl, "--save-vpls"),
+                    (stats_file(&a.stats), Kind::Json, "--stats"),
                 ] {
                     if let Some(p) = p {
-                        files.declare(p, kind)?;
+                        files.declare_as(p, kind, role)?;
                     }
                 }
             }
@@ -409,7 +428,7 @@ impl RenderJob<'_> {
         let e = crate::estimate::measure(&self.scene, &self.cfg, start_s)?;
         let file = EstimateFile {
             version: 1,
-            scene: self.scene.path.display().to_string(),
+            scene: crate::provenance::escape_path(&self.scene.path),
             method: self.cfg.settings.method().name,
             part: self.args.part.as_deref(),
             estimate: &e,
