@@ -19,18 +19,21 @@ pub struct Cli {
     /// syntax, e.g. `warn` or `manylight=debug`) overrides this and `-q`.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// Warnings and errors only: no progress, notes or summary.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     #[command(subcommand)]
     pub command: Command,
 }
 
-impl Command {
-    /// The command's `-q`: warnings and errors only.
-    pub fn quiet(&self) -> bool {
-        match self {
-            Command::Render(a) => a.quiet,
-            Command::Sweep(a) => a.quiet,
-            Command::Prepare(a) => a.quiet,
-            _ => false,
+impl Cli {
+    /// Hands the global `-q` to the commands that print progress of their own.
+    pub fn propagate_quiet(&mut self) {
+        match &mut self.command {
+            Command::Render(a) => a.quiet = self.quiet,
+            Command::Sweep(a) => a.quiet = self.quiet,
+            Command::Prepare(a) => a.quiet = self.quiet,
+            _ => {}
         }
     }
 }
@@ -213,8 +216,8 @@ pub struct RenderArgs {
     /// inputs (equal SHA-256 digests) with the same settings (by default it is skipped).
     #[arg(long)]
     pub force: bool,
-    /// Print no progress or summary.
-    #[arg(long, short)]
+    /// The global `-q` ([`Cli::propagate_quiet`]).
+    #[arg(skip)]
     pub quiet: bool,
     // The flattened groups come last: each sets the help heading of what follows it.
     #[command(flatten)]
@@ -238,8 +241,8 @@ pub struct PrepareArgs {
     /// saved per task, 64 B per node in the file).
     #[arg(long)]
     pub light_tree: bool,
-    /// Print no summary.
-    #[arg(long, short)]
+    /// The global `-q` ([`Cli::propagate_quiet`]).
+    #[arg(skip)]
     pub quiet: bool,
     #[command(flatten)]
     pub scene_overrides: SceneOverrideArgs,
@@ -284,8 +287,8 @@ pub struct SweepArgs {
     /// Use the VPLs from this file instead of generating them.
     #[arg(long, value_name = "FILE")]
     pub load_vpls: Option<PathBuf>,
-    /// Print no progress or summary.
-    #[arg(long, short)]
+    /// The global `-q` ([`Cli::propagate_quiet`]).
+    #[arg(skip)]
     pub quiet: bool,
     #[command(flatten)]
     pub scene_overrides: SceneOverrideArgs,

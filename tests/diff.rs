@@ -271,9 +271,15 @@ fn metrics_are_finite_for_black_references_and_huge_values() {
         (
             "black vs max",
             film(9, 7, |_, _| Vec3::ZERO),
-            film(9, 7, |x, _| Vec3::new(max, max, if x > 3 { max } else { 1.0 })),
+            film(9, 7, |x, _| {
+                Vec3::new(max, max, if x > 3 { max } else { 1.0 })
+            }),
         ),
-        ("black vs black", film(9, 7, |_, _| Vec3::ZERO), film(9, 7, |_, _| Vec3::ZERO)),
+        (
+            "black vs black",
+            film(9, 7, |_, _| Vec3::ZERO),
+            film(9, 7, |_, _| Vec3::ZERO),
+        ),
         (
             "lit vs black",
             film(9, 7, |x, y| Vec3::splat((x + y) as f32)),
@@ -292,7 +298,9 @@ fn metrics_are_finite_for_black_references_and_huge_values() {
         (
             "tiny vs huge",
             film(9, 7, |_, _| Vec3::splat(1e-30)),
-            film(9, 7, |x, y| Vec3::splat(if (x + y) % 2 == 0 { big } else { 0.0 })),
+            film(9, 7, |x, y| {
+                Vec3::splat(if (x + y) % 2 == 0 { big } else { 0.0 })
+            }),
         ),
     ];
     for (i, (what, a, b)) in cases.iter().enumerate() {

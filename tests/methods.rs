@@ -72,6 +72,7 @@ static TOY: Method = Method {
     from_json: method::from_json::<Toy>,
     knob: Some(Knob {
         name: "gain",
+        flags: &["toy-gain"],
         defaults: &[0.5, 2.0],
         apply: Apply::Settings,
         valid: |v| v >= 0.0,

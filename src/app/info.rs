@@ -63,10 +63,11 @@ pub fn run(path: &Path, strict: bool) -> Result<()> {
     }
     let v = scene.vpl;
     outln!(
-        "vpl: count {} max_bounces {} clamp {:?} seed {}",
+        "vpl: count {} max_bounces {} clamp {} seed {}",
         v.count,
         v.max_bounces,
-        v.clamp,
+        v.clamp
+            .map_or_else(|| "none".to_string(), |c| c.to_string()),
         v.seed
     );
     Ok(())

@@ -52,6 +52,9 @@ pub enum Apply {
 pub struct Knob {
     /// Column `parameter_name` of the results, e.g. `error`.
     pub name: &'static str,
+    /// The long flags (without `--`) whose values the knob replaces: `--target-error`,
+    /// which chooses the knob, refuses them.
+    pub flags: &'static [&'static str],
     /// Values a sweep visits unless told otherwise, from the least to the most accurate
     /// where that order exists.
     pub defaults: &'static [f64],
@@ -297,6 +300,15 @@ impl MethodArgs {
     /// Refuses flags that none of `methods` reads.
     pub fn check(&self, methods: &[&'static Method]) -> Result<(), String> {
         super::TABLE.check_flags(&self.matches, methods)
+    }
+
+    /// Whether the flag `--long` was given on the command line.
+    pub fn given(&self, long: &str) -> bool {
+        super::TABLE.groups().iter().any(|g| {
+            g.names().iter().any(|(id, l)| {
+                l == long && self.matches.value_source(id) == Some(ValueSource::CommandLine)
+            })
+        })
     }
 
     /// The settings of `method` without the cross-method check (see [`MethodArgs::check`]).

@@ -15,6 +15,7 @@ pub static METHOD: Method = Method {
     from_json: method::from_json::<BruteForce>,
     knob: Some(Knob {
         name: "vpl_fraction",
+        flags: &[],
         defaults: &[1.0 / 64.0, 1.0 / 16.0, 0.25, 1.0],
         apply: Apply::LightFraction,
         valid: |v| v > 0.0 && v <= 1.0,

@@ -46,6 +46,7 @@ impl CutArgs {
 /// both ways.
 pub const ERROR_KNOB: super::Knob = super::Knob {
     name: "error",
+    flags: &["error"],
     defaults: &[0.1, 0.05, 0.02, 0.01, 0.005],
     apply: super::Apply::Settings,
     valid: |v| v.is_finite() && v > 0.0,

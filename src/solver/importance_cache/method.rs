@@ -37,6 +37,7 @@ pub static METHOD: Method = Method {
     from_json: method::from_json::<IcSettings>,
     knob: Some(Knob {
         name: "samples",
+        flags: &["samples"],
         // VPL samples per gather point; Georgiev et al. 2012 render with tens to hundreds.
         defaults: &[1.0, 4.0, 16.0, 64.0],
         apply: Apply::Settings,

@@ -2,7 +2,7 @@
 
 use super::{LightSlice, LightSliceSettings};
 use crate::solver::matrix::args::{check_dim, MatrixArgs, COLUMNS_KNOB, MATRIX_FLAGS};
-use crate::solver::method::{self, args, Flags, Method, Settings};
+use crate::solver::method::{self, args, Flags, Knob, Method, Settings};
 use crate::solver::Solver;
 
 /// LightSlice's own flags (the column budget is shared with MRCS: [`MatrixArgs`]).
@@ -34,7 +34,11 @@ pub static METHOD: Method = Method {
     defaults: || Box::new(LightSliceSettings::default()),
     from_args,
     from_json: method::from_json::<LightSliceSettings>,
-    knob: Some(COLUMNS_KNOB),
+    // The knob sets the global columns too.
+    knob: Some(Knob {
+        flags: &["columns", "global-columns"],
+        ..COLUMNS_KNOB
+    }),
 };
 
 fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {

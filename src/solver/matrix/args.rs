@@ -31,6 +31,7 @@ pub fn check_dim(flag: &str, v: usize) -> Result<usize, String> {
 /// 900 columns in most scenes).
 pub const COLUMNS_KNOB: Knob = Knob {
     name: "columns",
+    flags: &["columns"],
     defaults: &[100.0, 300.0, 900.0, 2700.0],
     apply: Apply::Settings,
     valid: |v| v >= 1.0 && v.fract() == 0.0,

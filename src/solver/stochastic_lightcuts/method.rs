@@ -29,6 +29,7 @@ pub static METHOD: Method = Method {
     from_json: method::from_json::<StochasticSettings>,
     knob: Some(Knob {
         name: "cut_size",
+        flags: &["cut-size"],
         defaults: &[4.0, 16.0, 64.0, 256.0],
         apply: Apply::Settings,
         valid: |v| (1.0..=1048576.0).contains(&v) && v.fract() == 0.0,
