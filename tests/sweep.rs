@@ -273,6 +273,11 @@ fn sweep_rejects_bad_input() {
         ),
         (vec!["--values", "brute=2"], "in (0, 1]"),
         (vec!["--repeat", "0"], "--repeat"),
+        // The knob a sweep varies cannot also be given.
+        (
+            vec!["--methods", "lightcuts", "--error", "0.05"],
+            "--error is the knob the sweep varies for lightcuts",
+        ),
         (
             vec!["--reference", nan_path.to_str().expect("utf-8")],
             "nan.exr",

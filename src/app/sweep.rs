@@ -53,6 +53,19 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         )));
     }
     a.method_flags.check(&a.methods).map_err(Error::Usage)?;
+    // Every run sets its method's knob: a value given for it would be dropped.
+    for m in &a.methods {
+        let knob = m.knob.as_ref();
+        if let Some(flag) = knob
+            .iter()
+            .flat_map(|k| k.flags)
+            .find(|f| a.method_flags.given(f))
+        {
+            return Err(Error::Usage(format!(
+                "--{flag} is the knob the sweep varies for {m}; choose its values with --values {m}=V,V,..."
+            )));
+        }
+    }
     let settings = a
         .methods
         .iter()
