@@ -21,6 +21,12 @@
 //!   environment texels after `scale`. One emitting triangle of area at most `D²/2` then has
 //!   power `π·L·A ≤ 1.9·10²⁹` W, and the `f32` sum over 10⁹ such triangles stays below
 //!   `f32::MAX`. Real light sources are many orders below (the sun's disc is ~10⁷ W/m²/sr).
+//! * [`MAX_TEXEL`] = [`MAX_EMISSION`] per channel for an image texel of a pbrt or Mitsuba
+//!   scene after its `scale` (textures and environment maps). A texture scales what is
+//!   emitted (an environment map, whose texels are radiance) or a reflectance, which is
+//!   clamped to 1 where it is used as one, as a constant reflectance is; so no texel may
+//!   exceed what may be emitted. Negative and non-finite texels are refused with it:
+//!   a NaN texel would otherwise surface only as NaN pixels once the render is done.
 //! * [`MAX_VPL_INTENSITY`] = 10²⁸ per channel for a VPL read from a file (`--load-vpls`,
 //!   `--load-prep`): a light-tree node sums the intensities of at most [`MAX_VPLS`] = 10⁸
 //!   lights, `10³⁶`, which leaves a factor 100 for the BRDF and the cosines before
@@ -48,6 +54,9 @@ pub const MAX_COORDINATE: f32 = 1e8;
 
 /// Largest emitted value per channel of a scene's lights and emitters (see the module doc).
 pub const MAX_EMISSION: f32 = 1e12;
+
+/// Largest value per channel of an image texel after its scale (see the module doc).
+pub const MAX_TEXEL: f32 = MAX_EMISSION;
 
 /// Largest intensity or irradiance per channel of a VPL read from a file (module doc).
 pub const MAX_VPL_INTENSITY: f32 = 1e28;

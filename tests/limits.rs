@@ -531,10 +531,14 @@ fn inputs_that_are_not_regular_files_are_refused() {
             &[&format!("{path}: not a regular file")],
         );
     }
-    // A mesh and an MTL library that are FIFOs.
+    // A mesh and an MTL library that are FIFOs: named as the scene and the OBJ wrote them.
     let scene2 = scene_with(&dir, "[[mesh]]\nfile = \"fifo\"\n");
     let res = run_bounded(manylight().arg("info").arg(&scene2), 30);
-    refused("obj fifo", &res, &[&format!("{f}: not a regular file")]);
+    refused(
+        "obj fifo",
+        &res,
+        &["scene.toml:", "mesh file \"fifo\": not a regular file"],
+    );
     std::fs::remove_file(dir.join("CornellBox-Original.mtl")).expect("rm");
     let made = Command::new("mkfifo")
         .arg(dir.join("CornellBox-Original.mtl"))
@@ -544,7 +548,10 @@ fn inputs_that_are_not_regular_files_are_refused() {
     refused(
         "mtl fifo",
         &res,
-        &["CornellBox-Original.mtl: not a regular file"],
+        &[
+            "CornellBox-Original.obj:",
+            "mtllib \"CornellBox-Original.mtl\": not a regular file",
+        ],
     );
 }
 

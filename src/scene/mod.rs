@@ -619,6 +619,7 @@ impl Scene {
         };
 
         // Meshes.
+        let mut warnings = Vec::new();
         let mut data = obj::MeshData::default();
         let mut moving = Vec::new();
         for m in &desc.mesh {
@@ -635,14 +636,19 @@ impl Scene {
                 return Err(check.error(&m.file, "mesh translate must be finite"));
             }
             let file = dir.join(m.file.get_ref());
+            // Errors about the file itself name it as the scene wrote it, at its line.
+            let named = |why: &str| {
+                check.error(
+                    &m.file,
+                    format!("mesh file \"{}\": {why}", m.file.get_ref()),
+                )
+            };
             let len = match crate::input::regular_file(&file) {
                 Ok(len) => len,
-                Err(crate::input::Refusal::Io(_)) => {
-                    return Err(
-                        check.error(&m.file, format!("mesh file '{}' not found", file.display()))
-                    )
+                Err(crate::input::Refusal::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+                    return Err(named("not found"))
                 }
-                Err(r) => return Err(Error::input(&file, None, r.to_string())),
+                Err(r) => return Err(named(&r.to_string())),
             };
             // While parsing, the OBJ's single-index vertices (up to three of 32 B for a
             // face line of ~20 B) take up to about 5 B per byte of text; what is kept is
@@ -663,7 +669,19 @@ impl Scene {
                 Some(md) => Some(motion::check_motion(&check, md)?),
             };
             let first = data.positions.len();
+            let triangles = data.indices.len();
             data.load_obj(&file, obj::Placement { scale, translate })?;
+            if data.indices.len() == triangles {
+                match obj::faceless_file(&file)? {
+                    obj::Faceless::NotObj(why) => return Err(named(&why)),
+                    obj::Faceless::NoFaces { vertices, .. } => warnings.push(format!(
+                        "{}:{}: mesh file \"{}\" has no faces ({vertices} vertices): nothing rendered",
+                        path.display(),
+                        line_of(text, m.file.span().start),
+                        m.file.get_ref()
+                    )),
+                }
+            }
             if let Some(mo) = motion {
                 moving.push((first..data.positions.len(), mo));
             }
@@ -994,6 +1012,7 @@ impl Scene {
             }
         }
         scene.motion = scene_motion;
+        scene.warnings = warnings;
         scene.spp = spp;
         scene.method = method;
         for sl in &spot_lights {

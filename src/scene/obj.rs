@@ -74,11 +74,7 @@ pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
                 return Err(Error::input(
                     path,
                     None,
-                    format!(
-                        "vertex {:?} {}",
-                        v.to_array(),
-                        crate::limits::position_rule()
-                    ),
+                    format!("vertex {v} {}", crate::limits::position_rule()),
                 ));
             }
             m.positions.push(v);
@@ -117,6 +113,116 @@ pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
     Ok(m)
 }
 
+/// The statements of the OBJ format (Wavefront's "Object Files" appendix of the Advanced
+/// Visualizer manual): vertex data, elements, grouping, display attributes and the
+/// free-form geometry statements, which tobj skips like any unknown line.
+const OBJ_STATEMENTS: &[&str] = &[
+    "v",
+    "vt",
+    "vn",
+    "vp",
+    "f",
+    "l",
+    "p",
+    "o",
+    "g",
+    "s",
+    "mg",
+    "mtllib",
+    "usemtl",
+    "usemap",
+    "maplib",
+    "lod",
+    "bevel",
+    "c_interp",
+    "d_interp",
+    "shadow_obj",
+    "trace_obj",
+    "ctech",
+    "stech",
+    "cstype",
+    "deg",
+    "bmat",
+    "step",
+    "curv",
+    "curv2",
+    "surf",
+    "parm",
+    "trim",
+    "hole",
+    "scrv",
+    "sp",
+    "end",
+    "con",
+];
+
+/// What a file from which the OBJ reader took no triangle holds.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Faceless {
+    /// An OBJ without faces (only vertices, lines or points, say): `statements` lines of
+    /// OBJ statements, of which `vertices` are `v` lines.
+    NoFaces { statements: usize, vertices: usize },
+    /// Not an OBJ file at all (the XML scene itself, any other text): why.
+    NotObj(String),
+}
+
+/// Tells an OBJ without faces from a file that is not an OBJ at all: tobj skips every
+/// line it does not know, so any text reads as an empty mesh. A file is an OBJ when it
+/// holds OBJ statements and at least half of its lines other than blanks and comments are
+/// ones. Line continuations (`\` at the end) are counted as their first line.
+pub fn faceless(text: &str) -> Faceless {
+    let (mut lines, mut statements, mut vertices, mut first_other) = (0, 0, 0, None);
+    let mut continued = false;
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim();
+        let was_continued = std::mem::replace(&mut continued, t.ends_with('\\'));
+        if t.is_empty() || t.starts_with('#') || was_continued {
+            continue;
+        }
+        lines += 1;
+        let word = t.split_whitespace().next().unwrap_or("");
+        if OBJ_STATEMENTS.contains(&word) {
+            statements += 1;
+            vertices += usize::from(word == "v");
+        } else if first_other.is_none() {
+            first_other = Some(i + 1);
+        }
+    }
+    if lines == 0 {
+        return Faceless::NotObj(
+            "not an OBJ file: it holds no OBJ statements (no v or f lines)".into(),
+        );
+    }
+    if statements == 0 || 2 * statements < lines {
+        let first = first_other.map_or(String::new(), |l| format!(", the first at line {l}"));
+        return Faceless::NotObj(format!(
+            "not an OBJ file: no faces, and {} of its {lines} lines are not OBJ statements{first}",
+            lines - statements
+        ));
+    }
+    Faceless::NoFaces {
+        statements,
+        vertices,
+    }
+}
+
+/// [`faceless`] of the file at `path` (read again: only files that gave no triangle are).
+pub fn faceless_file(path: &Path) -> Result<Faceless> {
+    let bytes = crate::input::read(path)?;
+    Ok(faceless(&String::from_utf8_lossy(&bytes)))
+}
+
+/// The 1-based line of the first `mtllib` statement of the OBJ at `path` that names
+/// `lib`, for errors about that library.
+fn mtllib_line(path: &Path, lib: &Path) -> Option<usize> {
+    let text = crate::input::read(path).ok()?;
+    let text = String::from_utf8_lossy(&text);
+    text.lines().enumerate().find_map(|(i, l)| {
+        let rest = l.trim_start().strip_prefix("mtllib")?;
+        (rest.starts_with(char::is_whitespace) && Path::new(rest.trim()) == lib).then_some(i + 1)
+    })
+}
+
 impl MeshData {
     /// Appends the triangles and materials of the OBJ at `path`.
     pub fn load_obj(&mut self, path: &Path, place: Placement) -> Result<()> {
@@ -125,7 +231,9 @@ impl MeshData {
         // Load the MTL libraries ourselves so that errors name the MTL file, and remember
         // which file each material came from.
         let mtl_of: RefCell<HashMap<String, PathBuf>> = RefCell::default();
-        let failed_mtl: RefCell<Option<(PathBuf, Option<String>)>> = RefCell::default();
+        // A library that failed: its path, the name the OBJ gave it, and why it was
+        // refused (`None`: it was read but does not parse).
+        let failed_mtl: RefCell<Option<(PathBuf, PathBuf, Option<String>)>> = RefCell::default();
         let short_colour: RefCell<Option<Error>> = RefCell::default();
         let loader = |p: &Path| {
             let full = dir.join(p);
@@ -140,9 +248,11 @@ impl MeshData {
                         let mut rd = std::io::BufReader::new(std::io::Read::take(f, len));
                         (tobj::load_mtl_buf(&mut rd), None)
                     }
-                    Err(_) => (Err(tobj::LoadError::OpenFileFailed), None),
+                    Err(e) => (
+                        Err(tobj::LoadError::OpenFileFailed),
+                        Some(format!("cannot read: {e}")),
+                    ),
                 },
-                Err(crate::input::Refusal::Io(_)) => (Err(tobj::LoadError::OpenFileFailed), None),
                 Err(r) => (Err(tobj::LoadError::OpenFileFailed), Some(r.to_string())),
             };
             match &r {
@@ -152,7 +262,7 @@ impl MeshData {
                         map.insert(m.name.clone(), full.clone());
                     }
                 }
-                Err(_) => *failed_mtl.borrow_mut() = Some((full, refusal)),
+                Err(_) => *failed_mtl.borrow_mut() = Some((full, p.to_path_buf(), refusal)),
             }
             r
         };
@@ -163,15 +273,13 @@ impl MeshData {
             return Err(e);
         }
         let mats = mats.map_err(|e| match failed_mtl.borrow().as_ref() {
-            Some((mtl, Some(refusal))) => Error::input(mtl, None, refusal.clone()),
-            Some((mtl, None)) if mtl.is_file() => {
-                Error::input(mtl, None, format!("cannot parse MTL: {e}"))
-            }
-            Some((mtl, None)) => Error::input(
+            // Named as the OBJ's `mtllib` line wrote it.
+            Some((_, lib, Some(refusal))) => Error::input(
                 path,
-                None,
-                format!("its MTL library {} cannot be read: {e}", mtl.display()),
+                mtllib_line(path, lib),
+                format!("mtllib \"{}\": {refusal}", lib.display()),
             ),
+            Some((mtl, _, None)) => Error::input(mtl, None, format!("cannot parse MTL: {e}")),
             None => Error::input(path, None, format!("cannot load its MTL library: {e}")),
         })?;
         let mtl_of = mtl_of.into_inner();
@@ -297,9 +405,8 @@ impl MeshData {
                 file,
                 None,
                 format!(
-                    "material '{}': Ke {:?} {}",
+                    "material '{}': Ke {ke} {}",
                     m.name,
-                    ke.to_array(),
                     crate::limits::emission_rule(crate::limits::MAX_EMISSION)
                 ),
             ));
@@ -440,19 +547,13 @@ fn bad_vertex(path: &Path, place: Placement, k: usize) -> Error {
         })
     });
     match found {
-        Some((line, raw, v)) if raw == v => Error::input(
-            path,
-            Some(line),
-            format!("vertex position {:?} {rule}", raw.to_array()),
-        ),
+        Some((line, raw, v)) if raw == v => {
+            Error::input(path, Some(line), format!("vertex position {raw} {rule}"))
+        }
         Some((line, raw, v)) => Error::input(
             path,
             Some(line),
-            format!(
-                "vertex position {:?} is {:?} after scale/translate, which {rule}",
-                raw.to_array(),
-                v.to_array()
-            ),
+            format!("vertex position {raw} is {v} after scale/translate, which {rule}"),
         ),
         None => Error::input(path, None, format!("vertex {} {rule}", k + 1)),
     }

@@ -20,7 +20,7 @@
 //! is a warning and a constant 0.5.
 
 use super::props::{colour, need_type, Props};
-use super::{Loader, Object, Src};
+use super::{reason, Loader, Object, Src};
 use crate::error::Result;
 use crate::math::Rgb;
 use crate::scene::pbrt::lexer::{Param, Params, Value};
@@ -333,25 +333,36 @@ impl Loader {
         let (ty, at, p) = self.leaf(src, n, "texture")?;
         let tex = match ty.as_str() {
             "bitmap" => {
-                let file = p.string(self, src, "filename")?.unwrap_or_default();
+                let Some(file) = p.string(self, src, "filename")? else {
+                    return Err(src.error(n, "texture \"bitmap\": needs a filename"));
+                };
                 let path = src.relative(&file);
                 let raw = p.bool_or(self, src, "raw", false)?;
                 p.ignore(&["filter_type", "wrap_mode", "format", "accurate"]);
                 if p.get("to_uv").is_some() {
                     self.imp.approx(&at, "texture to_uv ignored");
                 }
-                match self.imp.load_image(&path, raw) {
+                let read = match crate::input::regular_file(&path) {
+                    Err(r) => Err(r.to_string()),
+                    Ok(_) => self
+                        .imp
+                        .load_image(&path, raw, 1.0, &at)?
+                        .map_err(|e| reason(&e)),
+                };
+                match read {
                     Ok(id) => Tex::Image(id),
-                    Err(e) if self.imp.strict => {
-                        return Err(crate::error::Error::input(
-                            &at.0,
-                            Some(at.1),
-                            format!("texture: {e} (--strict)"),
+                    Err(why) if self.imp.strict => {
+                        return Err(src.error(
+                            n,
+                            format!("texture \"bitmap\": filename \"{file}\": {why} (--strict)"),
                         ))
                     }
-                    Err(e) => {
-                        self.imp
-                            .warn(&at, at.1, format!("texture: {e}: using a constant 0.5"));
+                    Err(why) => {
+                        self.imp.warn(
+                            &at,
+                            at.1,
+                            format!("texture \"bitmap\": filename \"{file}\": {why}: using a constant 0.5"),
+                        );
                         Tex::Const(Rgb::splat(0.5))
                     }
                 }

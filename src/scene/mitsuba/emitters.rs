@@ -35,6 +35,8 @@ use std::path::{Path, PathBuf};
 /// An `envmap` emitter, resampled once the camera's mirror is known.
 pub struct EnvMap {
     file: PathBuf,
+    /// The file as the scene wrote it.
+    written: String,
     scale: f32,
     to_world: DMat4,
     at: At,
@@ -153,7 +155,9 @@ impl Loader {
                 "infinite"
             }
             "envmap" => {
-                let f = p.string(self, src, "filename")?.unwrap_or_default();
+                let Some(f) = p.string(self, src, "filename")? else {
+                    return Err(src.error(n, "emitter \"envmap\": needs a filename"));
+                };
                 let scale = p.float_or(self, src, "scale", 1.0)?;
                 p.ignore(&["filter_type", "wrap_mode", "mis_compensation"]);
                 if !(0.0..=1e6).contains(&scale) {
@@ -164,6 +168,7 @@ impl Loader {
                 }
                 self.envmap = Some(EnvMap {
                     file: src.relative(&f),
+                    written: f,
                     scale: scale as f32,
                     to_world,
                     at: at.clone(),
@@ -443,7 +448,14 @@ impl Loader {
     fn envmap(&mut self, e: EnvMap, mirror: DMat4) -> Result<()> {
         use crate::scene::environment::Environment;
         let world_from_light = mirror * e.to_world;
-        let env = match self.imp.load_image(&e.file, false) {
+        let read = match crate::input::regular_file(&e.file) {
+            Err(r) => Err(r.to_string()),
+            Ok(_) => self
+                .imp
+                .load_image(&e.file, false, e.scale, &e.at)?
+                .map_err(|err| super::reason(&err)),
+        };
+        let env = match read {
             Ok(id) => {
                 let image = &self.imp.data.textures[id as usize];
                 // Mitsuba's lat-long lookup of a direction towards the environment.
@@ -472,11 +484,24 @@ impl Loader {
                 }
                 Environment::new(w, h, texels, 0.0, crate::scene::DEFAULT_ENV_VPLS)
             }
-            Err(err) => {
+            Err(why) if self.imp.strict => {
+                return Err(crate::error::Error::input(
+                    &e.at.0,
+                    Some(e.at.1),
+                    format!(
+                        "emitter \"envmap\": filename \"{}\": {why} (--strict)",
+                        e.written
+                    ),
+                ))
+            }
+            Err(why) => {
                 self.imp.warn(
                     &e.at,
                     e.at.1,
-                    format!("envmap: {err}: a constant environment of radiance scale used"),
+                    format!(
+                        "emitter \"envmap\": filename \"{}\": {why}: a constant environment of radiance scale used",
+                        e.written
+                    ),
                 );
                 Environment::constant(Rgb::splat(e.scale), crate::scene::DEFAULT_ENV_VPLS)
             }

@@ -85,6 +85,8 @@ pub(crate) struct Loader {
     version: u32,
     defaults: HashMap<String, String>,
     ids: HashMap<String, Object>,
+    /// Where each `id` (and alias name) was first given: a second use is an error.
+    id_places: HashMap<String, At>,
     lights: Vec<Light>,
     envmap: Option<emitters::EnvMap>,
     includes: usize,
@@ -102,6 +104,7 @@ impl Loader {
             version: 3,
             defaults: HashMap::new(),
             ids: HashMap::new(),
+            id_places: HashMap::new(),
             lights: Vec::new(),
             envmap: None,
             includes: 0,
@@ -203,13 +206,49 @@ impl Loader {
         self.ids
             .get(&id)
             .cloned()
-            .ok_or_else(|| src.error(n, format!("<ref id={id:?}>: nothing has that id")))
+            .ok_or_else(|| src.error(n, format!("<ref id=\"{id}\">: nothing has that id")))
     }
 
     fn nest(&mut self, src: &Src, n: Node) -> Result<()> {
         self.depth += 1;
         if self.depth > MAX_NESTING {
             return Err(src.error(n, format!("objects nested deeper than {MAX_NESTING}")));
+        }
+        Ok(())
+    }
+
+    /// Claims `id` for the element `n`: an id names one object, so a second element with
+    /// the same id is an error naming both places (Mitsuba 3 refuses it alike).
+    fn claim(&mut self, src: &Src, n: Node, id: &str) -> Result<()> {
+        let at = src.at(n);
+        if let Some(first) = self.id_places.get(id) {
+            let place = if first.0 == at.0 {
+                format!("line {}", first.1)
+            } else {
+                format!("{}:{}", first.0.display(), first.1)
+            };
+            return Err(src.error(
+                n,
+                format!(
+                    "<{}>: id \"{id}\" is already used at {place}",
+                    n.tag_name().name()
+                ),
+            ));
+        }
+        self.id_places.insert(id.to_string(), at);
+        Ok(())
+    }
+
+    /// Claims the ids of the object `n` and of every object nested in it (`ref` and
+    /// `alias` only name ids, they do not define them).
+    fn claim_ids(&mut self, src: &Src, n: Node) -> Result<()> {
+        for d in n.descendants().filter(Node::is_element) {
+            if d.tag_name().name() == "ref" {
+                continue;
+            }
+            if let Some(id) = self.attr(src, d, "id")? {
+                self.claim(src, d, &id)?;
+            }
         }
         Ok(())
     }
@@ -225,6 +264,9 @@ impl Loader {
     fn scene(&mut self, src: &Src, root: Node) -> Result<()> {
         for n in root.children().filter(Node::is_element) {
             let tag = n.tag_name().name();
+            if !matches!(tag, "default" | "include" | "alias" | "path") {
+                self.claim_ids(src, n)?;
+            }
             match tag {
                 "default" => {
                     let (Some(name), Some(value)) =
@@ -242,8 +284,11 @@ impl Loader {
                         return Err(src.error(n, "<alias> needs id and as"));
                     };
                     let Some(obj) = self.ids.get(&id).cloned() else {
-                        return Err(src.error(n, format!("<alias id={id:?}>: nothing has that id")));
+                        return Err(
+                            src.error(n, format!("<alias id=\"{id}\">: nothing has that id"))
+                        );
                     };
+                    self.claim(src, n, &r#as)?;
                     self.ids.insert(r#as, obj);
                 }
                 "bsdf" => {
@@ -321,6 +366,15 @@ impl Loader {
         self.scene(&inner, root)?;
         self.depth -= 1;
         Ok(())
+    }
+}
+
+/// What `e` says without its location, for a message that names the file as the scene
+/// wrote it (an error of a file's own content keeps its file and line).
+pub fn reason(e: &Error) -> String {
+    match e {
+        Error::Input { location, message } if location.line.is_none() => message.clone(),
+        other => other.to_string(),
     }
 }
 

@@ -12,6 +12,7 @@
 use super::props::{need_type, Props};
 use super::{Loader, Object, Src};
 use crate::error::Result;
+use crate::scene::obj::Faceless;
 use crate::scene::pbrt::shapes::{disk, sphere};
 use crate::scene::pbrt::{AreaLight, Geometry, Shape};
 use crate::scene::ply::PlyMesh;
@@ -61,6 +62,20 @@ fn cube() -> PlyMesh {
     m
 }
 
+/// Why the file at `path` is not a PLY file (its first line is not `ply`), or `None`.
+/// Checked when the shape is read, so that the error names the shape's line, although
+/// the body is read later with the scene's other meshes.
+fn not_ply(path: &std::path::Path) -> Result<Option<&'static str>> {
+    use std::io::Read;
+    let (f, _) = crate::input::open(path)?;
+    let mut head = Vec::with_capacity(8);
+    f.take(8)
+        .read_to_end(&mut head)
+        .map_err(|e| crate::error::Error::input(path, None, format!("cannot read: {e}")))?;
+    let first = head.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    Ok((first.trim_ascii() != b"ply").then_some("not a PLY file (its first line is not `ply`)"))
+}
+
 impl Loader {
     /// A `<shape>`: its geometry, BSDF and area emitter.
     pub(super) fn shape(&mut self, src: &Src, n: Node) -> Result<()> {
@@ -69,7 +84,7 @@ impl Loader {
             .ok_or_else(|| need_type(src, n))?;
         let at = src.at(n);
         let p = Props::of(self, src, n)?;
-        let what = format!("shape {ty:?}");
+        let what = format!("shape \"{ty}\"");
         let to_world = p.transform(self, src, "to_world")?;
         let flip = p.bool_or(self, src, "flip_normals", false)?;
         let face_normals = p.bool_or(self, src, "face_normals", false)?;
@@ -120,24 +135,42 @@ impl Loader {
             }
         }
 
-        let mesh_file = |me: &mut Loader, key: &str| -> Result<std::path::PathBuf> {
-            let f = p.string(me, src, key)?.unwrap_or_default();
+        // The file as the scene wrote it, and its path.
+        let mesh_file = |me: &mut Loader| -> Result<(String, std::path::PathBuf)> {
+            let Some(f) = p.string(me, src, "filename")? else {
+                return Err(src.error(n, format!("{what}: needs a filename")));
+            };
             let path = src.relative(&f);
             if let Err(r) = crate::input::regular_file(&path) {
-                return Err(src.error(n, format!("{what}: mesh file '{}': {r}", path.display())));
+                return Err(src.error(n, format!("{what}: mesh file \"{f}\": {r}")));
             }
-            Ok(path)
+            Ok((f, path))
         };
         let (geometry, mesh_rule, has_normals) = match ty.as_str() {
             "obj" => {
-                let path = mesh_file(self, "filename")?;
+                let (f, path) = mesh_file(self)?;
                 let m = crate::scene::obj::read_geometry(&path)?;
+                if m.triangles.is_empty() {
+                    match crate::scene::obj::faceless_file(&path)? {
+                        Faceless::NotObj(why) => {
+                            return Err(src.error(n, format!("{what}: mesh file \"{f}\": {why}")))
+                        }
+                        Faceless::NoFaces { vertices, .. } => self.imp.warn(
+                            &at,
+                            at.1,
+                            format!("{what}: mesh file \"{f}\" has no faces ({vertices} vertices): nothing rendered"),
+                        ),
+                    }
+                }
                 self.imp.data.files.push(path);
                 let has = m.normals.is_some();
                 (Geometry::Mesh(Arc::new(m)), true, has)
             }
             "ply" => {
-                let path = mesh_file(self, "filename")?;
+                let (f, path) = mesh_file(self)?;
+                if let Some(why) = not_ply(&path)? {
+                    return Err(src.error(n, format!("{what}: mesh file \"{f}\": {why}")));
+                }
                 if flip || face_normals {
                     // The normals are changed here, so the file is read now.
                     let m = crate::scene::ply::read(&path)?;

@@ -381,7 +381,7 @@ impl Importer {
                     let file = at.0.parent().unwrap_or(Path::new(".")).join(f);
                     ps.ignore("illuminance");
                     ps.ignore("portal");
-                    match self.load_image(&file, false) {
+                    match self.load_image(&file, false, scale, at)? {
                         Ok(id) if self.data.textures[id as usize].width == self.data.textures[id as usize].height => {
                             let image = &self.data.textures[id as usize];
                             let (w, h, texels) = super::envmap::resample(image, ctm, Rgb::splat(scale));

@@ -4,15 +4,48 @@
 //! exist.
 
 use super::materials::Tex;
-use super::Importer;
+use super::{At, Importer};
 use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::material::Texture;
 use std::path::Path;
 
 impl Importer {
-    /// The image at `path` as a texture index.
-    pub(crate) fn load_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
+    /// The image at `path` as a texture index, for a scene element at `at` that scales it
+    /// by `scale`. The outer error is for texels that, times `scale`, are not finite, are
+    /// negative or exceed [`crate::limits::MAX_TEXEL`]: always an error, at `at`, naming
+    /// the file. The inner one is for a file that cannot be read, which the caller may
+    /// pass over with a warning.
+    pub(crate) fn load_image(
+        &mut self,
+        path: &Path,
+        linear: bool,
+        scale: f32,
+        at: &At,
+    ) -> Result<Result<u32>> {
+        let id = match self.read_image(path, linear) {
+            Ok(id) => id,
+            Err(e) => return Ok(Err(e)),
+        };
+        texels_bounded(&self.data.textures[id as usize], path, scale, at)?;
+        Ok(Ok(id))
+    }
+
+    /// Texture `id` for use as a reflectance: texels above 1 are clamped to 1, as constant
+    /// reflectances are (and as pbrt-v4 clamps a diffuse reflectance); a copy is made
+    /// only when some texel exceeds 1.
+    pub(crate) fn reflectance_texture(&mut self, id: u32) -> u32 {
+        let t = &self.data.textures[id as usize];
+        if t.texels.iter().all(|c| c.max_element() <= 1.0) {
+            return id;
+        }
+        match self.map_texture(id, |c| c.min(Rgb::ONE)) {
+            Tex::Image(clamped) => clamped,
+            Tex::Const(_) => id,
+        }
+    }
+
+    fn read_image(&mut self, path: &Path, linear: bool) -> Result<u32> {
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());
@@ -35,6 +68,20 @@ impl Importer {
                     width: f.width,
                     height: f.height,
                     texels: f.pixels,
+                }
+            }
+            Some("hdr") => {
+                // Radiance RGBE is linear and unbounded: decoded as floats, not 8 bits.
+                let memory = &mut self.data.memory;
+                let img = crate::input::decode_image(path, "texture", |w, h, bpp| {
+                    let px = w.saturating_mul(h);
+                    memory.reserve(name, px.saturating_mul(12), px.saturating_mul(bpp), path)
+                })?
+                .into_rgb32f();
+                Texture {
+                    width: img.width() as usize,
+                    height: img.height() as usize,
+                    texels: img.pixels().map(|p| Rgb::new(p[0], p[1], p[2])).collect(),
                 }
             }
             Some("pfm") => {
@@ -60,16 +107,57 @@ impl Importer {
                 return Ok(id);
             }
         };
-        if texture.width == 0
-            || texture.height == 0
-            || !texture.texels.iter().all(|p| p.is_finite())
-        {
-            return Err(Error::input(path, None, "texture is empty or not finite"));
+        if texture.width == 0 || texture.height == 0 {
+            return Err(Error::input(path, None, "texture is empty"));
         }
         self.data.files.push(path.to_path_buf());
         self.data.textures.push(texture);
         Ok((self.data.textures.len() - 1) as u32)
     }
+}
+
+/// Refuses a texture whose texels times `scale` are not finite, are negative or exceed
+/// [`crate::limits::MAX_TEXEL`], at `at` (the scene element that reads `path`), naming
+/// the file, the first such texel and how many there are.
+pub(crate) fn texels_bounded(t: &Texture, path: &Path, scale: f32, at: &At) -> Result<()> {
+    use crate::limits::{emission_ok, emission_rule, MAX_TEXEL};
+    let bad = |c: &Rgb| !emission_ok(*c * scale, MAX_TEXEL);
+    let Some(first) = t.texels.iter().position(bad) else {
+        return Ok(());
+    };
+    let count = t.texels.iter().filter(|c| bad(c)).count();
+    let c = t.texels[first];
+    let value = if scale == 1.0 {
+        format!("is {}", show(c))
+    } else {
+        format!("times scale {scale:e} is {}", show(c * scale))
+    };
+    let (x, y) = (first % t.width.max(1), first / t.width.max(1));
+    let others = match count {
+        1 => String::new(),
+        n => format!(" ({n} texels are out of bounds)"),
+    };
+    Err(Error::input(
+        &at.0,
+        Some(at.1),
+        format!(
+            "image \"{}\": texel ({x}, {y}) {value}, which {}{others}",
+            path.display(),
+            emission_rule(MAX_TEXEL)
+        ),
+    ))
+}
+
+/// `[r, g, b]` with large and tiny channels in exponent form.
+fn show(c: Rgb) -> String {
+    let one = |x: f32| {
+        if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+            format!("{x:e}")
+        } else {
+            format!("{x}")
+        }
+    };
+    format!("[{}, {}, {}]", one(c.x), one(c.y), one(c.z))
 }
 
 /// A Portable Float Map: `PF` (RGB) or `Pf` (grey), width, height and a scale whose sign

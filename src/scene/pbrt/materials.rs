@@ -340,7 +340,7 @@ impl Importer {
     fn set_kd(&mut self, m: &mut Material, ps: &Params, default: f32, at: &At) -> Result<()> {
         match self.texturable(ps, "reflectance", Rgb::splat(default), at)? {
             Tex::Const(c) => m.kd = c.clamp(Rgb::ZERO, Rgb::ONE),
-            Tex::Image(id) => m.kd_texture = Some(id),
+            Tex::Image(id) => m.kd_texture = Some(self.reflectance_texture(id)),
         }
         Ok(())
     }
@@ -378,7 +378,7 @@ impl Importer {
                         self.approx(at, format!("texture {k} ignored"));
                     }
                 }
-                match self.load_image(&path, linear) {
+                match self.load_image(&path, linear, scale, at)? {
                     Ok(id) if scale == 1.0 && !invert => Tex::Image(id),
                     Ok(id) => self.map_texture(id, |c| {
                         let c = c * scale;
