@@ -398,3 +398,144 @@ fn backend_refusal_names_the_mesh_file_and_the_scene_file() {
     }
     assert!(build_backend(&scene, crate::common::fast_backend()).is_ok());
 }
+
+/// The error of loading `scene.toml` of `text` in `dir`, which must fail.
+fn load_error(dir: &Path, text: &str) -> String {
+    write(dir, "scene.toml", text);
+    manylight::scene::Scene::load(&dir.join("scene.toml"), &Default::default())
+        .map(|_| ())
+        .expect_err("refused")
+        .to_string()
+}
+
+fn mesh_scene(file: &str) -> String {
+    format!("{CAMERA}[[mesh]]\nfile = \"{file}\"\n[vpl]\ncount = 50\n")
+}
+
+#[test]
+fn mesh_and_mtllib_paths_that_are_not_files_are_named_as_written() {
+    expect_input_error_with(
+        "mesh_is_a_directory",
+        &|_| {},
+        &mesh_scene("."),
+        "scene.toml",
+        Some(9),
+        &[],
+    );
+    let dir = scratch("mesh_paths_as_written");
+    cornell_obj(&dir);
+    let e = load_error(&dir, &mesh_scene("."));
+    assert!(
+        e.ends_with("scene.toml:9: mesh file \".\": not a regular file"),
+        "{e}"
+    );
+    let e = load_error(&dir, &mesh_scene("gone.obj"));
+    assert!(
+        e.ends_with("scene.toml:9: mesh file \"gone.obj\": not found"),
+        "{e}"
+    );
+    // An `mtllib` naming a directory: the OBJ and its line, the library as written.
+    std::fs::create_dir_all(dir.join("lib")).expect("dir");
+    write(
+        &dir,
+        "m.obj",
+        "# a triangle\nmtllib lib\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let e = load_error(&dir, &mesh_scene("m.obj"));
+    assert!(
+        e.ends_with("m.obj:2: mtllib \"lib\": not a regular file"),
+        "{e}"
+    );
+    write(
+        &dir,
+        "m.obj",
+        "mtllib none.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let e = load_error(&dir, &mesh_scene("m.obj"));
+    assert!(
+        e.contains("m.obj:1: mtllib \"none.mtl\": cannot read") && !e.contains("Some("),
+        "{e}"
+    );
+}
+
+#[test]
+fn mesh_files_that_are_not_obj_are_refused_and_faceless_obj_warned() {
+    let dir = scratch("mesh_not_obj");
+    cornell_obj(&dir);
+    // The scene itself, empty text and prose: not OBJ files.
+    write(&dir, "empty.obj", "");
+    write(&dir, "prose.obj", "This is not\na mesh.\n# nor is this\n");
+    for file in ["scene.toml", "empty.obj", "prose.obj"] {
+        let e = load_error(&dir, &mesh_scene(file));
+        assert!(
+            e.contains(&format!(
+                "scene.toml:9: mesh file \"{file}\": not an OBJ file"
+            )),
+            "{e}"
+        );
+    }
+    // A real OBJ with vertices and a line but no face: loaded, with a warning.
+    write(&dir, "wire.obj", "o wire\nv 0 0 0\nv 1 0 0\nl 1 2\n");
+    write(&dir, "scene.toml", &mesh_scene("wire.obj"));
+    let s = manylight::scene::Scene::load(&dir.join("scene.toml"), &Default::default())
+        .expect("a faceless OBJ loads");
+    assert!(s.indices.is_empty());
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("scene.toml:9: mesh file \"wire.obj\" has no faces")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn pbrt_image_textures_are_bounded_after_scale_at_load() {
+    let dir = scratch("pbrt_texel_bounds");
+    let head = "LookAt 0 0 10  0 0 0  0 1 0\nCamera \"perspective\" \"float fov\" 40\n\
+                Film \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 8\nWorldBegin\n";
+    let quad = "Shape \"trianglemesh\" \"point3 P\" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] \
+                \"integer indices\" [0 1 2 0 2 3] \"point2 uv\" [0 0 1 0 1 1 0 1]\n";
+    let scene = |tex: &str| {
+        format!(
+            "{head}Texture \"t\" \"spectrum\" \"imagemap\" {tex}\n\
+             Material \"diffuse\" \"texture reflectance\" \"t\"\n{quad}"
+        )
+    };
+    let good = [0.5f32; 3];
+    let pfm = crate::mitsuba::pfm_bytes;
+    std::fs::write(dir.join("ok.pfm"), pfm(2, &[good; 4])).expect("pfm");
+    std::fs::write(dir.join("big.pfm"), pfm(2, &[good, good, [1e30; 3], good])).expect("pfm");
+    std::fs::write(dir.join("inf.pfm"), pfm(1, &[[f32::INFINITY, 0.0, 0.0]])).expect("pfm");
+    std::fs::write(dir.join("two.pfm"), pfm(2, &[[2.0, 0.5, 0.5]; 4])).expect("pfm");
+    let load = |text: &str| {
+        std::fs::write(dir.join("scene.pbrt"), text).expect("write");
+        manylight::scene::Scene::load(&dir.join("scene.pbrt"), &Default::default())
+    };
+    for (tex, file, texel) in [
+        ("\"string filename\" \"big.pfm\"", "big.pfm", "texel (0, 1)"),
+        ("\"string filename\" \"inf.pfm\"", "inf.pfm", "texel (0, 0)"),
+        (
+            "\"string filename\" \"ok.pfm\" \"float scale\" [1e30]",
+            "ok.pfm",
+            "times scale 1e30",
+        ),
+    ] {
+        let e = load(&scene(tex)).map(|_| ()).expect_err(tex).to_string();
+        assert!(
+            e.contains("scene.pbrt:5:") && e.contains(file) && e.contains(texel),
+            "{e}"
+        );
+    }
+    // Within bounds but above 1: clamped to 1 as a reflectance, as constants are.
+    let s = load(&scene("\"string filename\" \"two.pfm\"")).expect("in bounds");
+    let id = s.materials[s.shading[0].material as usize]
+        .kd_texture
+        .expect("texture");
+    let max = s.textures[id as usize]
+        .texels
+        .iter()
+        .map(|t| t.max_element())
+        .fold(0.0, f32::max);
+    assert_eq!(max, 1.0);
+}
