@@ -10,7 +10,8 @@
 //! the Lambert + Phong family with the same approximations and warnings, lights pbrt
 //! light parameters, shapes its placed shapes. What cannot be represented exactly is a
 //! warning naming the file and line; what would make the scene wrong if skipped (a missing
-//! mesh, malformed XML or values, an undefined `$name` or `ref`) is an error.
+//! mesh, malformed XML or values, an undefined `$name` or `ref`, an id given twice) is an
+//! error.
 
 mod bsdf;
 mod emitters;
