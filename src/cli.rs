@@ -80,6 +80,9 @@ pub enum Command {
         /// Files the scene names but that cannot be read are errors (see `render --strict`).
         #[arg(long)]
         strict: bool,
+        /// Skip what pbrt-v4 does not know with a warning (see `render --lenient`).
+        #[arg(long, conflicts_with = "strict")]
+        lenient: bool,
     },
     /// Compare an image against a reference: relative errors (mean, MSE, RMSE, p99, max,
     /// fraction above 2%, mean over 8×8 blocks), SSIM, ꟻLIP, mean RGB and its relative
@@ -324,6 +327,12 @@ pub struct SceneOverrideArgs {
     /// that cannot be read is an error (exit 2), not a warning with a constant instead.
     #[arg(long)]
     pub strict: bool,
+    /// In a pbrt-v4 scene, an unknown directive, parameter or type name is skipped with a
+    /// warning. Without it such names are errors (exit 2), as pbrt-v4 itself refuses them:
+    /// a misspelt `Shape` or parameter would otherwise render a different scene. Cannot be
+    /// combined with --strict.
+    #[arg(long, conflicts_with = "strict")]
+    pub lenient: bool,
 }
 
 impl SceneOverrideArgs {
@@ -339,6 +348,7 @@ impl SceneOverrideArgs {
             clamp: self.clamp,
             distribution: self.vpl_distribution,
             strict: self.strict,
+            lenient: self.lenient,
         }
     }
 }

@@ -74,7 +74,11 @@ fn main() -> ExitCode {
         }
         Command::Prepare(args) => app::prepare::run(&args),
         Command::Merge { parts, out, png } => app::merge::run(&parts, &out, png.as_deref()),
-        Command::Info { scene, strict } => app::info::run(&scene, strict),
+        Command::Info {
+            scene,
+            strict,
+            lenient,
+        } => app::info::run(&scene, strict, lenient),
         Command::Diff {
             image,
             reference,

@@ -573,3 +573,65 @@ fn environment_map_is_sized_from_its_header() {
         &["sky.exr", "largest first: environment map sky.exr 40.0 KiB"],
     );
 }
+
+/// A pbrt file's text and its parameter lists are checked against memory before they are
+/// read: a file of 1.8 MB whose one triangle comes with 300 000 unused vertices (7.2 MB of
+/// numbers once read) is refused under a 4 MB budget, and one larger than the budget is
+/// refused before it is read.
+#[test]
+fn pbrt_text_and_tokens_are_checked_before_they_are_read() {
+    let dir = scratch("limits_pbrt_tokens");
+    let mut text = String::from(
+        "LookAt 0 0 10  0 0 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n\
+         Shape \"trianglemesh\" \"integer indices\" [0 1 2] \"point3 P\" [\n",
+    );
+    for _ in 0..300_000 / 4 {
+        text.push_str("0 1 0 1 0 0 0 0 1 1 1 1\n");
+    }
+    text.push_str("]\n");
+    let scene = dir.join("tokens.pbrt");
+    std::fs::write(&scene, &text).expect("write");
+    assert!(text.len() < 2 << 20, "{} bytes", text.len());
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "4000000")
+            .arg("info")
+            .arg(&scene),
+        30,
+    );
+    refused(
+        "tokens",
+        &res,
+        &[
+            "tokens.pbrt",
+            "would need about",
+            "largest first: parameter values up to \"point3 P\"",
+        ],
+    );
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "1000000")
+            .arg("info")
+            .arg(&scene),
+        30,
+    );
+    refused(
+        "text",
+        &res,
+        &["tokens.pbrt", "largest first: pbrt file tokens.pbrt"],
+    );
+    // With room for it, the same file loads.
+    let res = run_bounded(
+        manylight()
+            .env("MANYLIGHT_MEMORY_LIMIT", "100000000")
+            .arg("info")
+            .arg(&scene),
+        30,
+    );
+    assert_eq!(
+        res.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+}

@@ -4,9 +4,10 @@ use crate::error::Result;
 use crate::scene::{Overrides, Scene};
 use std::path::Path;
 
-pub fn run(path: &Path, strict: bool) -> Result<()> {
+pub fn run(path: &Path, strict: bool, lenient: bool) -> Result<()> {
     let ov = Overrides {
         strict,
+        lenient,
         ..Overrides::default()
     };
     let scene = Scene::load(path, &ov)?;

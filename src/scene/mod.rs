@@ -198,6 +198,9 @@ pub struct Overrides {
     /// Files a pbrt or Mitsuba scene names but that cannot be read (textures, includes,
     /// environment images) are errors instead of warnings.
     pub strict: bool,
+    /// What a pbrt scene names that pbrt-v4 does not know (directives, parameters, type
+    /// names) is skipped with a warning instead of refused.
+    pub lenient: bool,
 }
 
 /// The whole scene, immutable after loading and shared by all workers.
@@ -492,7 +495,7 @@ impl Scene {
     /// The scene's [`Scene::warnings`] are printed to stderr.
     pub fn load(path: &Path, ov: &Overrides) -> Result<Scene> {
         let scene = if is_pbrt(path) {
-            pbrt::load(path, &crate::input::read_to_string(path)?, ov)?
+            pbrt::read(path, ov)?
         } else if is_xml(path) {
             mitsuba::load(path, &crate::input::read_to_string(path)?, ov)?
         } else {
@@ -509,7 +512,7 @@ impl Scene {
     /// relative to `path`'s directory. The fuzz target's entry.
     pub fn load_str(path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
         if is_pbrt(path) {
-            return pbrt::load(path, &text, ov);
+            return pbrt::load(path, text, ov);
         }
         if is_xml(path) {
             return mitsuba::load(path, &text, ov);

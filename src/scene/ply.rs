@@ -24,6 +24,17 @@ pub struct PlyMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+impl PlyMesh {
+    /// Bytes its arrays take.
+    pub fn bytes(&self) -> u64 {
+        let n = self.positions.len() as u64;
+        12 * n
+            + self.normals.as_ref().map_or(0, |v| 12 * v.len() as u64)
+            + self.uvs.as_ref().map_or(0, |v| 8 * v.len() as u64)
+            + 12 * self.triangles.len() as u64
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Ty {
     I8,
@@ -163,6 +174,12 @@ impl Body<'_> {
 pub fn read(path: &Path) -> Result<PlyMesh> {
     let bytes = crate::input::read(path)?;
     parse(path, &bytes)
+}
+
+/// [`read`] for the scene statement at `at` (file and line) that loads the mesh: an error
+/// names that statement, then the PLY file and what is wrong in it.
+pub fn read_for(path: &Path, at: &(std::path::PathBuf, usize)) -> Result<PlyMesh> {
+    read(path).map_err(|e| Error::input(&at.0, Some(at.1), format!("mesh: {e}")))
 }
 
 /// Parses PLY `bytes`; errors name `path` (and the header line, or the body line of an

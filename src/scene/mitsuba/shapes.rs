@@ -140,7 +140,7 @@ impl Loader {
                 let path = mesh_file(self, "filename")?;
                 if flip || face_normals {
                     // The normals are changed here, so the file is read now.
-                    let m = crate::scene::ply::read(&path)?;
+                    let m = crate::scene::ply::read_for(&path, &at)?;
                     self.imp.data.files.push(path);
                     let has = m.normals.is_some();
                     (Geometry::Mesh(Arc::new(m)), true, has)

@@ -184,8 +184,10 @@ fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
             &at.0,
             Some(at.1),
             format!(
-                "{what} position {:?} {}",
-                p.to_array(),
+                "{what} position ({}, {}, {}) {}",
+                p.x,
+                p.y,
+                p.z,
                 crate::limits::position_rule()
             ),
         ))
@@ -246,8 +248,20 @@ impl Importer {
                 o.camera_medium = self.state.outside.clone().map(|n| (n, at.clone()));
                 self.coordinate_systems
                     .insert("camera".into(), world_from_camera);
+                self.known_type(
+                    at,
+                    "camera",
+                    ty,
+                    &["perspective", "orthographic", "realistic", "spherical"],
+                )?;
                 if ty != "perspective" {
-                    self.approx(at, format!("camera {ty:?} rendered as perspective"));
+                    self.approx(
+                        at,
+                        format!(
+                            "camera {} rendered as perspective",
+                            super::lexer::excerpt(ty)
+                        ),
+                    );
                     for p in &ps.list {
                         ps.ignore(&p.name);
                     }
@@ -393,7 +407,7 @@ impl Importer {
                                 return Err(Error::input(&at.0, Some(at.1), "infinite light: too bright (overflows)"));
                             }
                             self.lights.environment = Some(env);
-                            self.report_unused(ps, at, "LightSource \"infinite\"");
+                            self.report_unused(ps, at, "LightSource \"infinite\"")?;
                             return Ok(());
                         }
                         Ok(_) => self.warn(at, at.1, format!("infinite light: '{}' is not square (pbrt-v4's equal-area map): constant L used", file.display())),
@@ -412,13 +426,24 @@ impl Importer {
                 self.lights.environment = Some(Environment::constant(l, DEFAULT_ENV_VPLS));
             }
             other => {
-                self.approx(at, format!("light {other:?} unsupported: skipped"));
+                self.known_type(at, "light", other, &["goniometric", "projection"])?;
+                self.approx(
+                    at,
+                    format!(
+                        "light {} unsupported: skipped",
+                        super::lexer::excerpt(other)
+                    ),
+                );
                 for p in &ps.list {
                     ps.ignore(&p.name);
                 }
             }
         }
-        self.report_unused(ps, at, &format!("LightSource {ty:?}"));
+        self.report_unused(
+            ps,
+            at,
+            &format!("LightSource {}", super::lexer::excerpt(ty)),
+        )?;
         Ok(())
     }
 
@@ -441,10 +466,24 @@ impl Importer {
                 .memory
                 .reserve(format!("mesh {name}"), 0, len.saturating_mul(2), f)?;
         }
+        // Errors name the first statement that loads the mesh.
+        let first_at: HashMap<&PathBuf, &super::At> = self
+            .shapes
+            .iter()
+            .rev()
+            .filter_map(|s| match &s.geometry {
+                Geometry::Ply(p) => Some((p, &s.at)),
+                Geometry::Mesh(_) => None,
+            })
+            .collect();
         let loaded: Vec<Result<crate::scene::ply::PlyMesh>> = files
             .par_iter()
-            .map(|f| crate::scene::ply::read(f))
+            .map(|f| match first_at.get(f) {
+                Some(at) => crate::scene::ply::read_for(f, at),
+                None => crate::scene::ply::read(f),
+            })
             .collect();
+        drop(first_at);
         let mut meshes = HashMap::new();
         for (f, m) in files.iter().zip(loaded) {
             meshes.insert(f.clone(), Arc::new(m?));
@@ -468,9 +507,10 @@ impl Importer {
                 format!("the scene has {triangles} triangles once instanced, too many"),
             ));
         }
-        self.data
-            .memory
-            .reserve("instanced geometry", 0, triangles.saturating_mul(100), path)?;
+        // The inline meshes are held until every shape is placed.
+        let mut peak = self.data.memory.clone();
+        peak.add("inline meshes", self.held);
+        peak.reserve("instanced geometry", 0, triangles.saturating_mul(100), path)?;
         let mut emissive: HashMap<(u32, [u32; 3], bool), u32> = HashMap::new();
         for s in &shapes {
             let mesh = match &s.geometry {

@@ -18,7 +18,7 @@
 //! that. pbrt-v4 takes `α = √roughness` unless `remaproughness` is false.
 //! Every approximation is a warning naming the file and line.
 
-use super::lexer::{Param, Params, Value};
+use super::lexer::{excerpt, Param, Params, Value};
 use super::{At, Importer};
 use crate::error::{Error, Result};
 use crate::math::Rgb;
@@ -57,6 +57,40 @@ pub fn coated_albedos(d: Rgb, eta: f32, nonlinear: bool) -> (Rgb, f32) {
     };
     (kd * (1.0 - f), f)
 }
+
+/// The materials of pbrt-v4 ("File Format: Materials"); `none` and the empty name also
+/// mean no surface.
+const PBRT_MATERIALS: &[&str] = &[
+    "coateddiffuse",
+    "coatedconductor",
+    "conductor",
+    "dielectric",
+    "diffuse",
+    "diffusetransmission",
+    "hair",
+    "interface",
+    "measured",
+    "mix",
+    "subsurface",
+    "thindielectric",
+];
+
+/// The texture classes of pbrt-v4 ("File Format: Textures").
+const PBRT_TEXTURES: &[&str] = &[
+    "bilerp",
+    "checkerboard",
+    "constant",
+    "directionmix",
+    "dots",
+    "fbm",
+    "imagemap",
+    "marble",
+    "mix",
+    "ptex",
+    "scale",
+    "windy",
+    "wrinkled",
+];
 
 /// Largest Phong exponent a smooth surface gets.
 const MAX_PHONG: f32 = 10_000.0;
@@ -101,7 +135,7 @@ impl Importer {
                     self.warn(
                         at,
                         p.line,
-                        format!("{name}: unknown named spectrum {:?}: using 1", v[0]),
+                        format!("{name}: unknown named spectrum {}: using 1", excerpt(&v[0])),
                     );
                     Rgb::ONE
                 }
@@ -139,15 +173,16 @@ impl Importer {
             let Value::Strs(v) = &p.value else {
                 return Ok(Tex::Const(default));
             };
-            let tex = v.first().and_then(|n| self.textures.get(n)).copied();
-            return Ok(tex.unwrap_or_else(|| {
-                self.warn(
-                    at,
-                    p.line,
-                    format!("{name}: no texture named {:?}: using {default}", v.first()),
-                );
-                Tex::Const(default)
-            }));
+            let n = v.first().map_or("", String::as_str);
+            // Like an undefined named material, a texture that was never defined is an
+            // error in pbrt-v4.
+            return self.textures.get(n).copied().ok_or_else(|| {
+                Error::input(
+                    &at.0,
+                    Some(p.line),
+                    format!("{name}: texture {} was never defined", excerpt(n)),
+                )
+            });
         }
         Ok(Tex::Const(self.spectrum_or(ps, name, default, at)?))
     }
@@ -292,7 +327,10 @@ impl Importer {
                     return Err(Error::input(
                         &at.0,
                         Some(at.1),
-                        format!("material {ty:?}: \"eta\" must be finite and > 0, not {eta}"),
+                        format!(
+                            "material {}: \"eta\" must be finite and > 0, not {eta}",
+                            excerpt(ty)
+                        ),
                     ));
                 }
                 if self.roughness(ps, at)? < MAX_PHONG {
@@ -305,7 +343,11 @@ impl Importer {
                 });
             }
             other => {
-                self.approx(at, format!("material {other:?} unsupported: grey Lambert"));
+                self.known_type(at, "material", other, PBRT_MATERIALS)?;
+                self.approx(
+                    at,
+                    format!("material {} unsupported: grey Lambert", excerpt(other)),
+                );
                 for p in &ps.list {
                     ps.ignore(&p.name);
                 }
@@ -316,7 +358,7 @@ impl Importer {
                 self.approx(at, format!("{k} ignored"));
             }
         }
-        self.report_unused(ps, at, &format!("material {ty:?}"));
+        self.report_unused(ps, at, &format!("material {}", excerpt(ty)))?;
         if !(m.kd.is_finite()
             && m.ks.is_finite()
             && m.kd.min_element() >= 0.0
@@ -325,7 +367,10 @@ impl Importer {
             return Err(Error::input(
                 &at.0,
                 Some(at.1),
-                format!("material {ty:?}: reflectance must be finite and >= 0"),
+                format!(
+                    "material {}: reflectance must be finite and >= 0",
+                    excerpt(ty)
+                ),
             ));
         }
         let sum = (m.kd + m.ks).max_element();
@@ -355,7 +400,7 @@ impl Importer {
                     None | Some("sRGB") => false,
                     Some("linear") => true,
                     Some(e) => {
-                        self.approx(at, format!("texture encoding {e:?} read as sRGB"));
+                        self.approx(at, format!("texture encoding {} read as sRGB", excerpt(e)));
                         false
                     }
                 };
@@ -392,14 +437,14 @@ impl Importer {
                         return Err(Error::input(
                             &at.0,
                             Some(at.1),
-                            format!("texture {name:?}: {e} (--strict)"),
+                            format!("texture {}: {e} (--strict)", excerpt(name)),
                         ))
                     }
                     Err(e) => {
                         self.warn(
                             at,
                             at.1,
-                            format!("texture {name:?}: {e}: using a constant 0.5"),
+                            format!("texture {}: {e}: using a constant 0.5", excerpt(name)),
                         );
                         Tex::Const(Rgb::splat(0.5))
                     }
@@ -421,9 +466,10 @@ impl Importer {
                 }
             }
             other => {
+                self.known_type(at, "texture", other, PBRT_TEXTURES)?;
                 self.approx(
                     at,
-                    format!("texture class {other:?} unsupported: constant 0.5"),
+                    format!("texture class {} unsupported: constant 0.5", excerpt(other)),
                 );
                 for p in &ps.list {
                     ps.ignore(&p.name);
@@ -431,7 +477,7 @@ impl Importer {
                 Tex::Const(Rgb::splat(0.5))
             }
         };
-        self.report_unused(ps, at, &format!("texture {class:?}"));
+        self.report_unused(ps, at, &format!("texture {}", excerpt(class)))?;
         self.textures.insert(name.to_string(), tex);
         Ok(())
     }

@@ -4,7 +4,7 @@
 //! medium is the current outside medium). Media bounded by shapes (`MediumInterface` on
 //! a shape, e.g. the inside of glass) are not imported: the shapes' surfaces stay.
 
-use super::lexer::Params;
+use super::lexer::{excerpt, Params};
 use super::{At, Importer};
 use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
@@ -28,7 +28,8 @@ impl Importer {
                     &at.0,
                     Some(at.1),
                     format!(
-                        "medium {name:?}: sigma_a and sigma_s times scale must be finite and >= 0"
+                        "medium {}: sigma_a and sigma_s times scale must be finite and >= 0",
+                        excerpt(name)
                     ),
                 ));
             }
@@ -50,14 +51,18 @@ impl Importer {
             self.warn(
                 at,
                 at.1,
-                format!("medium {name:?} of type {ty:?} unsupported: ignored"),
+                format!(
+                    "medium {} of type {} unsupported: ignored",
+                    excerpt(name),
+                    excerpt(&ty)
+                ),
             );
             for p in &ps.list {
                 ps.ignore(&p.name);
             }
             None
         };
-        self.report_unused(ps, at, &format!("medium {name:?}"));
+        self.report_unused(ps, at, &format!("medium {}", excerpt(name)))?;
         self.media.insert(name.to_string(), def);
         Ok(())
     }
@@ -77,7 +82,7 @@ impl Importer {
                 self.warn(
                     &at,
                     at.1,
-                    format!("camera medium {name:?} was never made: ignored"),
+                    format!("camera medium {} was never made: ignored", excerpt(&name)),
                 );
                 None
             }

@@ -26,7 +26,7 @@ use crate::scene::obj::MeshData;
 use crate::scene::ply::PlyMesh;
 use crate::scene::{Overrides, Scene};
 use glam::{DMat4, DVec3};
-use lexer::{Cursor, Params, Tok};
+use lexer::{excerpt, Cursor, Params, Tok};
 use materials::Tex;
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -40,10 +40,67 @@ const MAX_INCLUDE_DEPTH: usize = 32;
 /// Most `Include`/`Import` statements followed in one scene (a file including itself
 /// twice would otherwise double the work at every level).
 const MAX_INCLUDES: usize = 10_000;
+/// The shapes of pbrt-v4 ("File Format: Shapes").
+const PBRT_SHAPES: &[&str] = &[
+    "bilinearmesh",
+    "curve",
+    "cylinder",
+    "disk",
+    "loopsubdiv",
+    "plymesh",
+    "sphere",
+    "trianglemesh",
+];
+
+/// A token as an error message may show it.
+fn describe(t: &Tok) -> String {
+    match t {
+        Tok::Word(w) => format!("the word {}", excerpt(w)),
+        Tok::Str(s) => format!("the string {}", excerpt(s)),
+        Tok::Num(x) => format!("the number {x}"),
+        Tok::Open => "'['".into(),
+        Tok::Close => "']'".into(),
+    }
+}
+
 /// Deepest `AttributeBegin` nesting.
 const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
 /// Most shape instances (`ObjectInstance` multiplies them).
 const MAX_SHAPES: usize = 10_000_000;
+/// Unknown directives a file may hold under `--lenient` before it is refused as not a
+/// pbrt file (a text file included by mistake would otherwise give one warning a word).
+const MAX_UNKNOWN_DIRECTIVES: usize = 3;
+
+/// Directives pbrt-v4 allows only after `WorldBegin` ("Scene description must be inside
+/// world block"); of these, pbrt-v4's own parser also holds the attribute stack and
+/// `ReverseOrientation` to the world block.
+const WORLD_ONLY: &[&str] = &[
+    "Shape",
+    "LightSource",
+    "AreaLightSource",
+    "Material",
+    "MakeNamedMaterial",
+    "NamedMaterial",
+    "Texture",
+    "ObjectBegin",
+    "ObjectEnd",
+    "ObjectInstance",
+    "AttributeBegin",
+    "AttributeEnd",
+    "ReverseOrientation",
+];
+
+/// Directives pbrt-v4 allows only before `WorldBegin` ("Options cannot be set inside
+/// world block").
+const OPTIONS_ONLY: &[&str] = &[
+    "Camera",
+    "Film",
+    "Sampler",
+    "Integrator",
+    "PixelFilter",
+    "Accelerator",
+    "TransformTimes",
+];
 
 /// The graphics state that `AttributeBegin`/`AttributeEnd` save and restore.
 #[derive(Clone)]
@@ -89,6 +146,16 @@ pub(crate) struct Shape {
 pub(crate) struct Importer {
     /// `--strict`: unreadable files the scene names are errors.
     pub(crate) strict: bool,
+    /// Unknown directives, parameters and type names are errors, as in pbrt-v4 (the pbrt
+    /// importer's default; `--lenient` and the Mitsuba importer, which maps its own
+    /// properties onto these parameters, make them warnings).
+    pub(crate) unknown_is_error: bool,
+    /// Bytes held while parsing that the scene does not keep: the text of the files being
+    /// read and the inline meshes until they are placed (every memory check of the parse
+    /// adds them).
+    held: u64,
+    /// Unknown directives met in each file (by the file's path).
+    unknown_directives: HashMap<PathBuf, usize>,
     pub(crate) data: MeshData,
     pub(crate) warnings: Vec<String>,
     pub(crate) approximations: BTreeSet<String>,
@@ -119,14 +186,69 @@ impl Importer {
         self.approximations.insert(what);
     }
 
-    pub(crate) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) {
+    /// Reports the parameters of `what` (e.g. `shape "sphere"`) that were never looked
+    /// up: an error naming the first, as pbrt-v4 refuses unused parameters, or with
+    /// [`Importer::unknown_is_error`] off a warning for each.
+    pub(crate) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) -> Result<()> {
         for (line, p) in ps.unused().collect::<Vec<_>>() {
-            self.warn(
+            self.unknown(
                 at,
                 line,
-                format!("{what}: unknown or unused parameter \"{p}\" ignored"),
+                format!("{what}: unknown parameter {}", excerpt(&p)),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Something the scene names that pbrt-v4 does not know (a directive, parameter or
+    /// type): an error, or with [`Importer::unknown_is_error`] off a warning (`what` is
+    /// then skipped).
+    pub(crate) fn unknown(&mut self, at: &At, line: usize, what: String) -> Result<()> {
+        if self.unknown_is_error {
+            return Err(Error::input(
+                &at.0,
+                Some(line),
+                format!("{what} (--lenient to skip it with a warning)"),
+            ));
+        }
+        self.warn(at, line, format!("{what} ignored"));
+        Ok(())
+    }
+
+    /// Checks that `bytes` more than the parse holds fit in memory (`what` names them in
+    /// a refusal, which names `path`).
+    fn reserve_parse(&self, what: &str, bytes: u64, path: &Path) -> Result<()> {
+        let mut peak = self.data.memory.clone();
+        peak.add("pbrt text and inline meshes being read", self.held);
+        peak.add(what, bytes);
+        crate::memory::check_for(&peak, "loading it", path)
+    }
+
+    /// The parameter list at `c`, each bracketed list checked against memory before it
+    /// is read.
+    fn params(&mut self, c: &mut Cursor) -> Result<Params> {
+        let path = c.path.clone();
+        c.params(&mut |what, bytes| self.reserve_parse(what, bytes, &path))
+    }
+
+    /// Refuses a type name `ty` of a `kind` of object (shape, light, …) that pbrt-v4 does
+    /// not have (`known`), when [`Importer::unknown_is_error`]; types pbrt-v4 has but the
+    /// importer does not support are the caller's to approximate or skip.
+    pub(crate) fn known_type(
+        &mut self,
+        at: &At,
+        kind: &str,
+        ty: &str,
+        known: &[&str],
+    ) -> Result<()> {
+        if self.unknown_is_error && !known.contains(&ty) {
+            return self.unknown(
+                at,
+                at.1,
+                format!("{kind} type {} is not one of pbrt-v4's", excerpt(ty)),
             );
         }
+        Ok(())
     }
 
     pub(crate) fn new() -> Importer {
@@ -136,6 +258,9 @@ impl Importer {
             .push(crate::scene::Material::default_named("pbrt default"));
         Importer {
             strict: false,
+            unknown_is_error: false,
+            held: 0,
+            unknown_directives: HashMap::new(),
             data,
             warnings: Vec::new(),
             approximations: BTreeSet::new(),
@@ -172,6 +297,16 @@ impl Importer {
     /// Runs one directive; returns a file to include, if it is `Include`/`Import`.
     fn directive(&mut self, name: &str, c: &mut Cursor) -> Result<Option<PathBuf>> {
         let at: At = (c.path.clone(), c.line());
+        if !self.in_world && WORLD_ONLY.contains(&name) {
+            return Err(c.error(format!(
+                "{name} before WorldBegin (pbrt-v4 allows it only in the world block)"
+            )));
+        }
+        if self.in_world && OPTIONS_ONLY.contains(&name) {
+            return Err(c.error(format!(
+                "{name} after WorldBegin (pbrt-v4 allows it only before WorldBegin)"
+            )));
+        }
         match name {
             "Include" | "Import" => {
                 let f = c.string("a file name")?;
@@ -253,7 +388,10 @@ impl Importer {
                     None => self.warn(
                         &at,
                         at.1,
-                        format!("CoordSysTransform: no coordinate system {n:?}: ignored"),
+                        format!(
+                            "CoordSysTransform: no coordinate system {}: ignored",
+                            excerpt(&n)
+                        ),
                     ),
                 }
             }
@@ -311,8 +449,17 @@ impl Importer {
             }
             "ObjectInstance" => {
                 let n = c.string("an object name")?;
+                if self.object.is_some() {
+                    // pbrt-v4: "ObjectInstance can't be called inside instance definition".
+                    return Err(c.error(
+                        "ObjectInstance inside ObjectBegin (pbrt-v4 refuses nested instances)",
+                    ));
+                }
                 let Some(shapes) = self.objects.get(&n) else {
-                    return Err(c.error(format!("ObjectInstance of an undefined object {n:?}")));
+                    return Err(c.error(format!(
+                        "ObjectInstance of an undefined object {}",
+                        excerpt(&n)
+                    )));
                 };
                 if self.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
                     return Err(c.error(format!("more than {MAX_SHAPES} shapes after instancing")));
@@ -329,35 +476,33 @@ impl Importer {
             }
             "Camera" | "Film" | "Sampler" | "Integrator" => {
                 let ty = c.string("a type")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.option(name, &ty, &ps, &at)?;
-                self.report_unused(&ps, &at, &format!("{name} {ty:?}"));
+                self.report_unused(&ps, &at, &format!("{name} {}", excerpt(&ty)))?;
             }
             "MakeNamedMedium" => {
                 let n = c.string("a medium name")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.make_medium(&n, &ps, &at)?;
             }
             "PixelFilter" | "Accelerator" | "ColorSpace" => {
                 let what = c.string("a name")?;
-                let _ = c.params()?;
-                self.warn(&at, at.1, format!("{name} {what:?} ignored"));
+                let _ = self.params(c)?;
+                self.warn(&at, at.1, format!("{name} {} ignored", excerpt(&what)));
             }
             "Option" => {
                 // `Option "type name" value`: a one-parameter list.
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 for p in &ps.list {
-                    self.warn(
-                        &at,
-                        p.line,
-                        format!("Option \"{} {}\" ignored", p.ty, p.name),
-                    );
+                    let what = excerpt(&format!("{} {}", p.ty, p.name));
+                    self.warn(&at, p.line, format!("Option {what} ignored"));
                 }
             }
             "MediumInterface" => {
                 // `MediumInterface "inside" "outside"`, or one name for both.
                 let mut names = Vec::new();
-                while matches!(c.peek(), Some(Tok::Str(s)) if !s.contains(' ')) && names.len() < 2 {
+                while matches!(c.peek()?, Some(Tok::Str(s)) if !s.contains(' ')) && names.len() < 2
+                {
                     names.push(c.string("a medium name")?);
                 }
                 self.state.outside = names.last().cloned().filter(|n| !n.is_empty());
@@ -366,7 +511,7 @@ impl Importer {
                 }
             }
             "AttributeShape" => {
-                let _ = c.params()?;
+                let _ = self.params(c)?;
                 self.warn(&at, at.1, format!("{name} ignored"));
             }
             "TransformTimes" => {
@@ -378,7 +523,7 @@ impl Importer {
                 );
             }
             "ActiveTransform" => {
-                c.bump();
+                c.bump()?;
                 self.warn(
                     &at,
                     at.1,
@@ -387,20 +532,23 @@ impl Importer {
             }
             "Attribute" => {
                 let target = c.string("a target")?;
-                let _ = c.params()?;
-                self.warn(&at, at.1, format!("Attribute {target:?} ignored"));
+                let _ = self.params(c)?;
+                self.warn(&at, at.1, format!("Attribute {} ignored", excerpt(&target)));
             }
             "Material" => {
                 let ty = c.string("a material type")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.state.material = self.material(&ty, &ty, &ps, &at)?;
             }
             "MakeNamedMaterial" => {
                 let n = c.string("a material name")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 let ty = ps.string("type").unwrap_or("").to_string();
                 if ty.is_empty() {
-                    return Err(c.error(format!("MakeNamedMaterial {n:?} has no \"string type\"")));
+                    return Err(c.error(format!(
+                        "MakeNamedMaterial {} has no \"string type\"",
+                        excerpt(&n)
+                    )));
                 }
                 let m = self.material(&ty, &n, &ps, &at)?;
                 self.named_materials.insert(n, m);
@@ -409,47 +557,59 @@ impl Importer {
                 let n = c.string("a material name")?;
                 match self.named_materials.get(&n) {
                     Some(m) => self.state.material = *m,
-                    None => return Err(c.error(format!("NamedMaterial {n:?} was never made"))),
+                    None => {
+                        return Err(c.error(format!("NamedMaterial {} was never made", excerpt(&n))))
+                    }
                 }
             }
             "Texture" => {
                 let n = c.string("a texture name")?;
                 let _ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
                 let class = c.string("a texture class")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.texture(&n, &class, &ps, &at)?;
             }
             "AreaLightSource" => {
                 let ty = c.string("an area light type")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.area_light(&ty, &ps, &at)?;
             }
             "LightSource" => {
                 let ty = c.string("a light type")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.light(&ty, &ps, &at)?;
             }
             "Shape" => {
                 let ty = c.string("a shape type")?;
-                let ps = c.params()?;
+                let ps = self.params(c)?;
                 self.shape(&ty, &ps, &at)?;
             }
             other => {
-                // Skip what follows up to the next directive.
-                while matches!(c.peek(), Some(t) if !matches!(t, Tok::Word(_))) {
-                    c.bump();
+                let seen = self.unknown_directives.entry(c.path.clone()).or_insert(0);
+                *seen += 1;
+                if *seen > MAX_UNKNOWN_DIRECTIVES {
+                    return Err(c.error(format!(
+                        "unknown directive {}: more than {MAX_UNKNOWN_DIRECTIVES} in this file, \
+                         which does not look like a pbrt-v4 scene",
+                        excerpt(other)
+                    )));
                 }
-                self.warn(&at, at.1, format!("unknown directive {other:?} ignored"));
+                self.unknown(&at, at.1, format!("unknown directive {}", excerpt(other)))?;
+                // Skip what follows up to the next directive.
+                while matches!(c.peek()?, Some(t) if !matches!(t, Tok::Word(_))) {
+                    c.bump()?;
+                }
             }
         }
         Ok(None)
     }
 
     fn area_light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        self.known_type(at, "area light", ty, &["diffuse"])?;
         if ty != "diffuse" {
             self.approx(
                 at,
-                format!("area light {ty:?} unsupported: shape not emissive"),
+                format!("area light {} unsupported: shape not emissive", excerpt(ty)),
             );
             self.state.area = None;
             return Ok(());
@@ -475,7 +635,7 @@ impl Importer {
             ));
         }
         let two_sided = ps.bool_or("twosided", false);
-        self.report_unused(ps, at, "AreaLightSource \"diffuse\"");
+        self.report_unused(ps, at, "AreaLightSource \"diffuse\"")?;
         self.state.area = Some(AreaLight {
             radiance,
             power,
@@ -487,18 +647,33 @@ impl Importer {
     fn shape(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
         let mut by_normals = false;
         let geometry = match ty {
-            "trianglemesh" | "bilinearmesh" => {
+            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
+                if ty == "loopsubdiv" {
+                    self.approx(at, "loopsubdiv rendered as its control mesh");
+                    ps.ignore("levels");
+                }
+                // The mesh's arrays, about half its parameters' (f32 and u32 for f64), are
+                // built while the parameters are held.
+                let (name, bytes) = (format!("{ty} and its parameters"), ps.bytes());
+                self.reserve_parse(&name, bytes.saturating_add(bytes / 2), &at.0)?;
                 let m = shapes::inline_mesh(ps, ty == "bilinearmesh", at)?;
-                by_normals = m.normals.is_some();
+                self.held = self.held.saturating_add(m.bytes());
+                by_normals = ty != "loopsubdiv" && m.normals.is_some();
                 Geometry::Mesh(Arc::new(m))
             }
-            "loopsubdiv" => {
-                self.approx(at, "loopsubdiv rendered as its control mesh");
-                ps.ignore("levels");
-                Geometry::Mesh(Arc::new(shapes::inline_mesh(ps, false, at)?))
-            }
             "plymesh" => {
-                let f = ps.string("filename").unwrap_or("");
+                let Some(f) = ps.string("filename") else {
+                    // A misspelt parameter is what the user needs to hear of first.
+                    for k in ["displacement", "edgelength", "alpha", "emissionfilename"] {
+                        ps.ignore(k);
+                    }
+                    self.report_unused(ps, at, "shape \"plymesh\"")?;
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "shape \"plymesh\" needs \"string filename\"",
+                    ));
+                };
                 let path = at.0.parent().unwrap_or(Path::new(".")).join(f);
                 if let Err(r) = crate::input::regular_file(&path) {
                     return Err(Error::input(
@@ -556,7 +731,12 @@ impl Importer {
                 Geometry::Mesh(Arc::new(shapes::disk(h, r, ri)))
             }
             other => {
-                self.warn(at, at.1, format!("shape {other:?} unsupported: skipped"));
+                self.known_type(at, "shape", other, PBRT_SHAPES)?;
+                self.warn(
+                    at,
+                    at.1,
+                    format!("shape {} unsupported: skipped", excerpt(other)),
+                );
                 for p in &ps.list {
                     ps.ignore(&p.name);
                 }
@@ -568,7 +748,7 @@ impl Importer {
                 self.approx(at, format!("shape {k} ignored"));
             }
         }
-        self.report_unused(ps, at, &format!("shape {ty:?}"));
+        self.report_unused(ps, at, &format!("shape {}", excerpt(ty)))?;
         let Some(material) = self.state.material else {
             // `interface`: a medium boundary that pbrt does not render either.
             return Ok(());
@@ -602,21 +782,52 @@ impl Importer {
     }
 }
 
-/// Reads the pbrt-v4 scene `text` of `path` (and the files it includes) into a scene.
-pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
+impl Importer {
+    /// Reads the pbrt file `file` once its size, with what the parse holds already, has
+    /// been checked against memory.
+    fn read_file(&mut self, file: &Path) -> Result<String> {
+        let len = crate::input::check(file)?;
+        let name = file
+            .file_name()
+            .unwrap_or(file.as_os_str())
+            .to_string_lossy();
+        self.reserve_parse(&format!("pbrt file {name}"), len, file)?;
+        crate::input::read_to_string(file)
+    }
+}
+
+/// An importer for a pbrt-v4 file under the command line's `ov`.
+fn importer(ov: &Overrides) -> Importer {
     let mut imp = Importer::new();
     imp.strict = ov.strict;
+    imp.unknown_is_error = !ov.lenient;
+    imp
+}
+
+/// Reads the pbrt-v4 scene file `path` (and the files it includes) into a scene. Each
+/// file's size is checked against memory before the file is read.
+pub fn read(path: &Path, ov: &Overrides) -> Result<Scene> {
+    let mut imp = importer(ov);
+    let text = imp.read_file(path)?;
+    run(imp, path, text, ov)
+}
+
+/// [`read`] of the pbrt-v4 scene `text` of `path`, already read.
+pub fn load(path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
+    run(importer(ov), path, text, ov)
+}
+
+fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
     let mut includes = 0;
-    let mut cursors = vec![Cursor::new(
-        path.to_path_buf(),
-        lexer::tokenize(path, text)?,
-    )];
+    imp.held = text.len() as u64;
+    let mut cursors = vec![Cursor::new(path.to_path_buf(), text)];
     while let Some(mut c) = cursors.pop() {
-        let Some(tok) = c.bump() else {
+        let Some(tok) = c.bump()? else {
+            imp.held = imp.held.saturating_sub(c.text_len() as u64);
             continue;
         };
         let Tok::Word(name) = tok else {
-            return Err(c.error(format!("expected a directive, got {tok:?}")));
+            return Err(c.error(format!("expected a directive, got {}", describe(&tok))));
         };
         let include = imp.directive(&name, &mut c)?;
         cursors.push(c);
@@ -629,10 +840,18 @@ pub fn load(path: &Path, text: &str, ov: &Overrides) -> Result<Scene> {
                     format!("Include nested deeper than {MAX_INCLUDE_DEPTH}, or more than {MAX_INCLUDES} in all (a cycle?)"),
                 ));
             }
-            let text = crate::input::read_to_string(&file)?;
+            let text = imp.read_file(&file)?;
+            imp.held = imp.held.saturating_add(text.len() as u64);
             imp.data.files.push(file.clone());
-            cursors.push(Cursor::new(file.clone(), lexer::tokenize(&file, &text)?));
+            cursors.push(Cursor::new(file, text));
         }
+    }
+    if !imp.in_world {
+        return Err(Error::input(
+            path,
+            None,
+            "the scene ends before WorldBegin (pbrt-v4 needs a world block)",
+        ));
     }
     if imp.object.is_some() {
         return Err(Error::input(path, None, "ObjectBegin without ObjectEnd"));

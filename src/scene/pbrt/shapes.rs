@@ -205,8 +205,10 @@ impl Importer {
                     &s.at.0,
                     Some(s.at.1),
                     format!(
-                        "vertex {k} is {:?} after the transform, which {}",
-                        w.to_array(),
+                        "vertex {k} is ({}, {}, {}) after the transform, which {}",
+                        w.x,
+                        w.y,
+                        w.z,
                         crate::limits::position_rule()
                     ),
                 ));
