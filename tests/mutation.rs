@@ -555,14 +555,16 @@ fn judge_scene(r: manylight::error::Result<Scene>, dir: &Path) -> Oracle {
 /// Loads scene-file text `input` as the file `path` and judges the outcome. The scene file
 /// is text: invalid UTF-8 is written out and refused when it is read.
 fn judge_scene_text(path: &Path, input: &[u8], dir: &Path) -> Oracle {
+    judge_scene_text_with(path, input, dir, &Overrides::default())
+}
+
+/// [`judge_scene_text`] under the command-line overrides `ov`.
+fn judge_scene_text_with(path: &Path, input: &[u8], dir: &Path, ov: &Overrides) -> Oracle {
     let Ok(text) = std::str::from_utf8(input) else {
         std::fs::write(path, input).map_err(|e| e.to_string())?;
-        return judge_scene(Scene::load(path, &Overrides::default()), dir);
+        return judge_scene(Scene::load(path, ov), dir);
     };
-    judge_scene(
-        Scene::load_str(path, text.to_string(), &Overrides::default()),
-        dir,
-    )
+    judge_scene(Scene::load_str(path, text.to_string(), ov), dir)
 }
 
 /// A small OBJ: a floor quad, an emissive quad above it and a textured triangle, with
@@ -1367,6 +1369,16 @@ const PBRT_KEYS: &[&str] = &[
     "Texture \"t\" \"spectrum\" \"scale\" \"texture tex\" \"t\"",
     "\"spectrum reflectance\" [ 400 1 300 2 ]",
     "\"bool twosided\" true",
+    // Misspelt and misplaced statements: errors by default, warnings with --lenient.
+    "Shpe \"sphere\"",
+    "Materail \"diffuse\"",
+    "\"float radiuss\" [ 1 ]",
+    "\"string filenam\" \"short_box.ply\"",
+    "\"texture reflectance\" \"undefined\"",
+    "Shape \"blob\"",
+    "Camera \"perspective\"",
+    "ObjectBegin \"p\" ObjectInstance \"o\" ObjectEnd",
+    "\u{feff}",
     "[",
     "]",
     "\"",
@@ -1431,6 +1443,79 @@ fn fuzz_importer(
     fuzz(name, seed, seeds, keys, false, move |input| {
         judge_scene_text(&mutant, input, &dir)
     });
+}
+
+/// The pbrt importer under `--lenient`, where unknown names are skipped instead of refused.
+#[test]
+fn pbrt_lenient_mutations() {
+    let dir = pbrt_dir("mutation_pbrt_lenient");
+    let path = dir.join("mutant.pbrt");
+    let ov = Overrides {
+        lenient: true,
+        ..Overrides::default()
+    };
+    let seeds = vec![PBRT_SCENE.as_bytes().to_vec()];
+    fuzz("pbrt-lenient", 23, seeds, PBRT_KEYS, false, move |input| {
+        judge_scene_text_with(&path, input, &dir, &ov)
+    });
+}
+
+/// Every directive and every parameter name of [`PBRT_SCENE`] misspelt in turn: by default
+/// an input error naming the file and the line, never a panic; with `--lenient` a scene
+/// that loads (the statement skipped with a warning) or an input error.
+#[test]
+fn pbrt_misspellings_are_input_errors_naming_the_line() {
+    let dir = pbrt_dir("mutation_pbrt_misspelt");
+    let path = dir.join("misspelt.pbrt");
+    let lenient = Overrides {
+        lenient: true,
+        ..Overrides::default()
+    };
+    let mut cases = 0;
+    for (k, line) in PBRT_SCENE.lines().enumerate() {
+        // The ends of the directive (the line's first word) and of each quoted
+        // "type name", where a letter is added.
+        let mut ends = vec![line.find(' ').unwrap_or(line.len())];
+        let mut quotes = line.match_indices('"').map(|(i, _)| i);
+        while let (Some(a), Some(b)) = (quotes.next(), quotes.next()) {
+            if line[a + 1..b].contains(' ') {
+                ends.push(b);
+            }
+        }
+        for b in ends {
+            let misspelt = format!("{}q{}", &line[..b], &line[b..]);
+            let text: String = PBRT_SCENE
+                .lines()
+                .enumerate()
+                .map(|(j, l)| if j == k { misspelt.clone() } else { l.to_string() } + "\n")
+                .collect();
+            let r = catch_unwind(AssertUnwindSafe(|| {
+                Scene::load_str(&path, text.clone(), &Overrides::default())
+            }));
+            let err = match r {
+                Ok(Err(e)) => e,
+                Ok(Ok(_)) => panic!("misspelt line {} loaded: {misspelt}", k + 1),
+                Err(_) => panic!("misspelt line {} panicked: {misspelt}", k + 1),
+            };
+            assert!(matches!(err, Error::Input { .. }), "{err}");
+            let msg = err.to_string();
+            assert!(
+                msg.contains(&format!("misspelt.pbrt:{}", k + 1)),
+                "line {}: {misspelt}: {msg}",
+                k + 1
+            );
+            let r = catch_unwind(AssertUnwindSafe(|| {
+                judge_scene(Scene::load_str(&path, text, &lenient), &dir)
+            }));
+            match r {
+                Ok(Ok(_)) => {}
+                Ok(Err(why)) => panic!("lenient, line {}: {misspelt}: {why}", k + 1),
+                Err(_) => panic!("lenient, line {}: {misspelt}: panicked", k + 1),
+            }
+            cases += 1;
+        }
+    }
+    assert!(cases > 40, "{cases} cases");
 }
 
 #[test]

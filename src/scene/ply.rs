@@ -10,6 +10,7 @@
 //! vertices is an error, not an allocation.
 
 use crate::error::{line_of, Error, Result};
+use crate::scene::pbrt::lexer::excerpt;
 use glam::{Vec2, Vec3};
 use std::path::Path;
 
@@ -132,7 +133,7 @@ impl Body<'_> {
                 let word = std::str::from_utf8(&b[start..self.pos]).unwrap_or("?");
                 let v: f64 = word
                     .parse()
-                    .map_err(|_| self.error(format!("{word:?} is not a number")))?;
+                    .map_err(|_| self.error(format!("{} is not a number", excerpt(word))))?;
                 Ok(v)
             }
             Format::Little | Format::Big => {
@@ -376,13 +377,21 @@ fn header(path: &Path, bytes: &[u8]) -> Result<(Format, Vec<Element>, usize)> {
                     "ascii" => Format::Ascii,
                     "binary_little_endian" => Format::Little,
                     "binary_big_endian" => Format::Big,
-                    other => return Err(err(line_no, format!("unknown PLY format {other:?}"))),
+                    other => {
+                        return Err(err(
+                            line_no,
+                            format!("unknown PLY format {}", excerpt(other)),
+                        ))
+                    }
                 })
             }
             ["element", name, count] => {
-                let count: usize = count
-                    .parse()
-                    .map_err(|_| err(line_no, format!("element count {count:?} is not a count")))?;
+                let count: usize = count.parse().map_err(|_| {
+                    err(
+                        line_no,
+                        format!("element count {} is not a count", excerpt(count)),
+                    )
+                })?;
                 elements.push(Element {
                     name: name.to_string(),
                     count,
@@ -391,7 +400,10 @@ fn header(path: &Path, bytes: &[u8]) -> Result<(Format, Vec<Element>, usize)> {
             }
             ["property", "list", ct, it, name] => {
                 let (Some(ct), Some(it)) = (Ty::parse(ct), Ty::parse(it)) else {
-                    return Err(err(line_no, format!("unknown list types in {line:?}")));
+                    return Err(err(
+                        line_no,
+                        format!("unknown list types in {}", excerpt(line)),
+                    ));
                 };
                 if matches!(ct, Ty::F32 | Ty::F64) {
                     return Err(err(
@@ -406,7 +418,10 @@ fn header(path: &Path, bytes: &[u8]) -> Result<(Format, Vec<Element>, usize)> {
             }
             ["property", ty, name] => {
                 let Some(t) = Ty::parse(ty) else {
-                    return Err(err(line_no, format!("unknown property type {ty:?}")));
+                    return Err(err(
+                        line_no,
+                        format!("unknown property type {}", excerpt(ty)),
+                    ));
                 };
                 let Some(el) = elements.last_mut() else {
                     return Err(err(line_no, "property before any element".into()));
@@ -419,7 +434,12 @@ fn header(path: &Path, bytes: &[u8]) -> Result<(Format, Vec<Element>, usize)> {
                 };
                 return Ok((f, elements, pos));
             }
-            _ => return Err(err(line_no, format!("unexpected header line {line:?}"))),
+            _ => {
+                return Err(err(
+                    line_no,
+                    format!("unexpected header line {}", excerpt(line)),
+                ))
+            }
         }
     }
 }
