@@ -704,6 +704,24 @@ fn undefined_texture_is_an_error() {
         "{e}"
     );
     assert!(!e.contains("Some("), "{e}");
+    // pbrt-v4 looks textures up once the scene is read: one defined after its use loads,
+    // approximated.
+    let s = load_in(
+        &dir,
+        &format!(
+            "{CAM}WorldBegin\nMaterial \"diffuse\" \"texture reflectance\" \"late\"\n{TRI}\
+             Texture \"late\" \"spectrum\" \"constant\" \"rgb value\" [1 0 0]\n"
+        ),
+    )
+    .expect("scene");
+    assert!(
+        has_warning(
+            &s,
+            "scene.pbrt:6: approximated: reflectance: texture \"late\" used before"
+        ),
+        "{:?}",
+        s.warnings
+    );
 }
 
 #[test]

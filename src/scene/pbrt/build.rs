@@ -281,6 +281,8 @@ impl Importer {
                     ps.int("yresolution").unwrap_or(720.0),
                     Some(at.clone()),
                 );
+                // What pbrt-v4's films read besides the resolution and crop (nothing the
+                // image here depends on).
                 for k in [
                     "filename",
                     "diagonal",
@@ -290,6 +292,10 @@ impl Importer {
                     "maxcomponentvalue",
                     "savefp16",
                     "exposuretime",
+                    "coordinatesystem",
+                    "nbuckets",
+                    "lambdamin",
+                    "lambdamax",
                 ] {
                     ps.ignore(k);
                 }
@@ -302,13 +308,38 @@ impl Importer {
             "Sampler" => {
                 let o = &mut self.options;
                 o.spp = (ps.int("pixelsamples").unwrap_or(16.0), Some(at.clone()));
-                ps.ignore("seed");
-                ps.ignore("randomization");
+                // What pbrt-v4's samplers read besides the count.
+                for k in ["seed", "randomization", "jitter", "xsamples", "ysamples"] {
+                    ps.ignore(k);
+                }
             }
             "Integrator" => {
                 let o = &mut self.options;
                 o.maxdepth = (ps.int("maxdepth").unwrap_or(5.0), Some(at.clone()));
-                for k in ["regularize", "lightsampler"] {
+                // What pbrt-v4's integrators read besides the depth (the method here is
+                // the command line's).
+                for k in [
+                    "regularize",
+                    "lightsampler",
+                    "bootstrapsamples",
+                    "chains",
+                    "cossample",
+                    "filename",
+                    "function",
+                    "imagefilename",
+                    "largestepprobability",
+                    "maxdistance",
+                    "mutationsperpixel",
+                    "photonsperiteration",
+                    "radius",
+                    "samplebsdf",
+                    "samplelights",
+                    "seed",
+                    "sigma",
+                    "skipbad",
+                    "visualizestrategies",
+                    "visualizeweights",
+                ] {
                     ps.ignore(k);
                 }
             }
@@ -449,6 +480,7 @@ impl Importer {
 
     /// Loads the PLY files (in parallel), places every shape and builds the scene.
     pub(crate) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
+        self.check_textures()?;
         let mut files: Vec<PathBuf> = Vec::new();
         let mut seen = std::collections::HashSet::new();
         for s in &self.shapes {

@@ -174,15 +174,15 @@ impl Importer {
                 return Ok(Tex::Const(default));
             };
             let n = v.first().map_or("", String::as_str);
-            // Like an undefined named material, a texture that was never defined is an
-            // error in pbrt-v4.
-            return self.textures.get(n).copied().ok_or_else(|| {
-                Error::input(
-                    &at.0,
-                    Some(p.line),
-                    format!("{name}: texture {} was never defined", excerpt(n)),
-                )
-            });
+            if let Some(t) = self.textures.get(n) {
+                return Ok(*t);
+            }
+            // pbrt-v4 finds textures by name once the whole scene is read: one that is
+            // defined further on is approximated here, one that never is will be an
+            // error when the parse ends ([`Importer::check_textures`]).
+            self.undefined_textures
+                .push((n.to_string(), (at.0.clone(), p.line), name.to_string()));
+            return Ok(Tex::Const(default));
         }
         Ok(Tex::Const(self.spectrum_or(ps, name, default, at)?))
     }
@@ -243,6 +243,7 @@ impl Importer {
                 if ty == "diffusetransmission" {
                     self.approx(at, "diffusetransmission: transmission dropped");
                     ps.ignore("transmittance");
+                    ps.ignore("scale");
                 }
             }
             "coateddiffuse" => {
@@ -297,6 +298,11 @@ impl Importer {
                         "nsamples",
                     ] {
                         ps.ignore(k);
+                    }
+                    for k in ["conductor.uroughness", "conductor.vroughness"] {
+                        if ps.get(k, &["float", "texture"]).is_some() {
+                            self.approx(at, format!("coatedconductor {k} ignored"));
+                        }
                     }
                     let r = self.scalar(ps, "conductor.roughness", 0.0, at)?;
                     m.ns = phong_exponent(r, ps.bool_or("remaproughness", true));
@@ -390,6 +396,29 @@ impl Importer {
         Ok(())
     }
 
+    /// Once every file is read: a texture a material named but no `Texture` statement
+    /// defined is an error, like an undefined named material; one defined after its use
+    /// is a warning (the material took its constant default).
+    pub(crate) fn check_textures(&mut self) -> Result<()> {
+        for (n, at, param) in std::mem::take(&mut self.undefined_textures) {
+            if !self.textures.contains_key(&n) {
+                return Err(Error::input(
+                    &at.0,
+                    Some(at.1),
+                    format!("{param}: texture {} was never defined", excerpt(&n)),
+                ));
+            }
+            self.approx(
+                &at,
+                format!(
+                    "{param}: texture {} used before its Texture statement: a constant used",
+                    excerpt(&n)
+                ),
+            );
+        }
+        Ok(())
+    }
+
     /// `Texture "name" "spectrum"|"float" "class" params`.
     pub(crate) fn texture(&mut self, name: &str, class: &str, ps: &Params, at: &At) -> Result<()> {
         let tex = match class {
@@ -415,6 +444,8 @@ impl Importer {
                     "vscale",
                     "udelta",
                     "vdelta",
+                    "v1",
+                    "v2",
                 ] {
                     ps.ignore(k);
                 }

@@ -156,6 +156,9 @@ pub(crate) struct Importer {
     held: u64,
     /// Unknown directives met in each file (by the file's path).
     unknown_directives: HashMap<PathBuf, usize>,
+    /// Textures named by a parameter before any `Texture` defined them: the name, where,
+    /// and the parameter ([`Importer::check_textures`]).
+    undefined_textures: Vec<(String, At, String)>,
     pub(crate) data: MeshData,
     pub(crate) warnings: Vec<String>,
     pub(crate) approximations: BTreeSet<String>,
@@ -261,6 +264,7 @@ impl Importer {
             unknown_is_error: false,
             held: 0,
             unknown_directives: HashMap::new(),
+            undefined_textures: Vec::new(),
             data,
             warnings: Vec::new(),
             approximations: BTreeSet::new(),
@@ -564,7 +568,8 @@ impl Importer {
             }
             "Texture" => {
                 let n = c.string("a texture name")?;
-                let _ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
+                let ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
+                self.known_type(&at, "texture value", &ty, &["spectrum", "float"])?;
                 let class = c.string("a texture class")?;
                 let ps = self.params(c)?;
                 self.texture(&n, &class, &ps, &at)?;
