@@ -6,7 +6,10 @@
 //!
 //! Whatever cannot be represented exactly is a warning with its file and line
 //! ([`crate::scene::Scene::warnings`]), and the approximations are summed up in one line;
-//! whatever would make the scene wrong if skipped is an error.
+//! whatever would make the scene wrong if skipped is an error. What pbrt-v4 refuses is
+//! refused too: unknown directives, parameters and type names (warnings under
+//! `--lenient`), scene description outside the world block, a file without one, nested
+//! instances, undefined textures.
 //!
 //! The [`Importer`] (material, texture and light mapping, shape placement, camera set-up and
 //! the scene's assembly) is also the Mitsuba importer's back end ([`crate::scene::mitsuba`]).
@@ -40,6 +43,44 @@ const MAX_INCLUDE_DEPTH: usize = 32;
 /// Most `Include`/`Import` statements followed in one scene (a file including itself
 /// twice would otherwise double the work at every level).
 const MAX_INCLUDES: usize = 10_000;
+/// Deepest `AttributeBegin` nesting.
+const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
+/// Most shape instances (`ObjectInstance` multiplies them).
+const MAX_SHAPES: usize = 10_000_000;
+/// Unknown directives a file may hold under `--lenient` before it is refused as not a
+/// pbrt file (a text file included by mistake would otherwise give one warning a word).
+const MAX_UNKNOWN_DIRECTIVES: usize = 3;
+
+/// Directives pbrt-v4 allows only after `WorldBegin` (its parser's "Scene description
+/// must be inside world block").
+const WORLD_ONLY: &[&str] = &[
+    "Shape",
+    "LightSource",
+    "AreaLightSource",
+    "Material",
+    "MakeNamedMaterial",
+    "NamedMaterial",
+    "Texture",
+    "ObjectBegin",
+    "ObjectEnd",
+    "ObjectInstance",
+    "AttributeBegin",
+    "AttributeEnd",
+    "ReverseOrientation",
+];
+
+/// Directives pbrt-v4 allows only before `WorldBegin` (its parser's "Options cannot be
+/// set inside world block").
+const OPTIONS_ONLY: &[&str] = &[
+    "Camera",
+    "Film",
+    "Sampler",
+    "Integrator",
+    "PixelFilter",
+    "Accelerator",
+    "TransformTimes",
+];
+
 /// The shapes of pbrt-v4 ("File Format: Shapes").
 const PBRT_SHAPES: &[&str] = &[
     "bilinearmesh",
@@ -62,45 +103,6 @@ fn describe(t: &Tok) -> String {
         Tok::Close => "']'".into(),
     }
 }
-
-/// Deepest `AttributeBegin` nesting.
-const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
-/// Most shape instances (`ObjectInstance` multiplies them).
-const MAX_SHAPES: usize = 10_000_000;
-/// Unknown directives a file may hold under `--lenient` before it is refused as not a
-/// pbrt file (a text file included by mistake would otherwise give one warning a word).
-const MAX_UNKNOWN_DIRECTIVES: usize = 3;
-
-/// Directives pbrt-v4 allows only after `WorldBegin` ("Scene description must be inside
-/// world block"); of these, pbrt-v4's own parser also holds the attribute stack and
-/// `ReverseOrientation` to the world block.
-const WORLD_ONLY: &[&str] = &[
-    "Shape",
-    "LightSource",
-    "AreaLightSource",
-    "Material",
-    "MakeNamedMaterial",
-    "NamedMaterial",
-    "Texture",
-    "ObjectBegin",
-    "ObjectEnd",
-    "ObjectInstance",
-    "AttributeBegin",
-    "AttributeEnd",
-    "ReverseOrientation",
-];
-
-/// Directives pbrt-v4 allows only before `WorldBegin` ("Options cannot be set inside
-/// world block").
-const OPTIONS_ONLY: &[&str] = &[
-    "Camera",
-    "Film",
-    "Sampler",
-    "Integrator",
-    "PixelFilter",
-    "Accelerator",
-    "TransformTimes",
-];
 
 /// The graphics state that `AttributeBegin`/`AttributeEnd` save and restore.
 #[derive(Clone)]
