@@ -945,6 +945,19 @@ fn check_trees(t: &LightTrees) -> Oracle {
 
 /// Rewrites the header fields that guard a preparation against the wrong scene or a
 /// corrupted tree section, so that mutations also reach the decoder behind them.
+/// The length in bytes of a valid preparation's closing input section (its `u64` length
+/// and the list it counts).
+fn prep_input_section(prep: &[u8]) -> usize {
+    let u64_at = |o: usize| {
+        prep.get(o..o + 8)
+            .and_then(|b| b.try_into().ok())
+            .map_or(0, u64::from_le_bytes) as usize
+    };
+    let vpl_end = 32 + u64_at(24);
+    let tree_end = vpl_end + 16 + u64_at(vpl_end);
+    8 + u64_at(tree_end)
+}
+
 fn fix_prep(b: &mut [u8], original: &[u8]) {
     if b.len() < 32 || original.len() < 24 {
         return;
@@ -954,11 +967,17 @@ fn fix_prep(b: &mut [u8], original: &[u8]) {
     let Some(vpl_end) = usize::try_from(len).ok().and_then(|l| l.checked_add(32)) else {
         return;
     };
-    if vpl_end + 16 > b.len() {
+    // The input list ends the file: as long as the original's (its `u64` length and text).
+    let tail = prep_input_section(original);
+    if vpl_end + 16 + tail > b.len() {
         return;
     }
-    let tree_len = (b.len() - vpl_end - 16) as u64;
-    let hash = part::Fnv::default().bytes(&b[vpl_end + 16..]).finish();
+    let tree_end = b.len() - tail;
+    b[tree_end..].copy_from_slice(&original[original.len() - tail..]);
+    let tree_len = (tree_end - vpl_end - 16) as u64;
+    let hash = part::Fnv::default()
+        .bytes(&b[vpl_end + 16..tree_end])
+        .finish();
     b[vpl_end..vpl_end + 8].copy_from_slice(&tree_len.to_le_bytes());
     b[vpl_end + 8..vpl_end + 16].copy_from_slice(&hash.to_le_bytes());
 }
