@@ -474,6 +474,37 @@ fn mesh_files_that_are_not_obj_are_refused_and_faceless_obj_warned() {
             "{e}"
         );
     }
+    // What is wrong inside an OBJ names the scene line that loads it, then the OBJ.
+    write(&dir, "nan.obj", "v 0 0 0\nv 1 0 0\nv 0 1 nan\nf 1 2 3\n");
+    write(&dir, "index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    for (file, what) in [
+        ("nan.obj", "must be finite"),
+        ("index.obj", "out of bounds"),
+    ] {
+        let e = load_error(&dir, &mesh_scene(file));
+        assert!(
+            e.contains(&format!("scene.toml:9: mesh file \"{file}\": "))
+                && e.matches(file).count() == 2
+                && e.contains(what),
+            "{e}"
+        );
+        let xml = format!(
+            "<scene version=\"3.0.0\">\n<shape type=\"obj\">\n\
+             <string name=\"filename\" value=\"{file}\"/>\n</shape>\n</scene>\n"
+        );
+        write(&dir, "scene.xml", &xml);
+        let e = manylight::scene::Scene::load(&dir.join("scene.xml"), &Default::default())
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains(&format!(
+                "scene.xml:2: shape \"obj\": mesh file \"{file}\": "
+            )) && e.matches(file).count() == 2
+                && e.contains(what),
+            "{e}"
+        );
+    }
     // A real OBJ with vertices and a line but no face: loaded, with a warning.
     write(&dir, "wire.obj", "o wire\nv 0 0 0\nv 1 0 0\nl 1 2\n");
     write(&dir, "scene.toml", &mesh_scene("wire.obj"));

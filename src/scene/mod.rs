@@ -673,7 +673,12 @@ impl Scene {
             };
             let first = data.positions.len();
             let triangles = data.indices.len();
-            data.load_obj(&file, obj::Placement { scale, translate })?;
+            // What is wrong inside the file names it too, after the line that loads it.
+            data.load_obj(&file, obj::Placement { scale, translate })
+                .map_err(|e| match e {
+                    Error::Input { .. } => named(&e.to_string()),
+                    other => other,
+                })?;
             if data.indices.len() == triangles {
                 match obj::faceless_file(&file)? {
                     obj::Faceless::NotObj(why) => return Err(named(&why)),

@@ -11,7 +11,7 @@
 
 use super::props::{need_type, Props};
 use super::{Loader, Object, Src};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scene::obj::Faceless;
 use crate::scene::pbrt::shapes::{disk, sphere};
 use crate::scene::pbrt::{AreaLight, Geometry, Shape};
@@ -149,7 +149,11 @@ impl Loader {
         let (geometry, mesh_rule, has_normals) = match ty.as_str() {
             "obj" => {
                 let (f, path) = mesh_file(self)?;
-                let m = crate::scene::obj::read_geometry(&path)?;
+                // What is wrong inside the file names it too, after the shape's line.
+                let m = crate::scene::obj::read_geometry(&path).map_err(|e| match e {
+                    Error::Input { .. } => src.error(n, format!("{what}: mesh file \"{f}\": {e}")),
+                    other => other,
+                })?;
                 if m.triangles.is_empty() {
                     match crate::scene::obj::faceless_file(&path)? {
                         Faceless::NotObj(why) => {
