@@ -724,6 +724,62 @@ fn undefined_texture_is_an_error() {
     );
 }
 
+/// pbrt-v4 looks material names up once the scene is read: a `NamedMaterial` before its
+/// `MakeNamedMaterial` takes that material; one never made is an error at its first use;
+/// a name made twice is an error (a warning with `--lenient`, the last one winning).
+#[test]
+fn named_materials_resolve_after_the_whole_scene_is_read() {
+    let dir = scratch("pbrt_named_late");
+    let make =
+        "MakeNamedMaterial \"red\" \"string type\" \"diffuse\" \"rgb reflectance\" [0.8 0.1 0.1]\n";
+    let kd_of = |s: &Scene| {
+        assert_eq!(s.indices.len(), 2, "triangles");
+        s.shading
+            .iter()
+            .map(|t| s.materials[t.material as usize].kd)
+            .collect::<Vec<_>>()
+    };
+    let before = load_in(
+        &dir,
+        &format!("{CAM}WorldBegin\n{make}NamedMaterial \"red\"\n{TRI}{TRI}"),
+    )
+    .expect("made first");
+    let after = load_in(
+        &dir,
+        &format!("{CAM}WorldBegin\nNamedMaterial \"red\"\n{TRI}{make}{TRI}"),
+    )
+    .expect("made after its use");
+    assert_eq!(kd_of(&before), kd_of(&after));
+    assert!(
+        close(kd_of(&after)[0], Vec3::new(0.8, 0.1, 0.1)),
+        "{:?}",
+        kd_of(&after)
+    );
+    // Made `interface` after its use: the shapes are dropped, as pbrt renders none.
+    let interface = "MakeNamedMaterial \"red\" \"string type\" \"interface\"\n";
+    let s = load_in(
+        &dir,
+        &format!("{CAM}WorldBegin\nNamedMaterial \"red\"\n{TRI}{interface}"),
+    );
+    assert_eq!(s.expect("interface").indices.len(), 0);
+    let e = load_err(
+        &dir,
+        &format!("{CAM}WorldBegin\nNamedMaterial \"nope\"\n{TRI}"),
+    );
+    assert!(
+        e.contains("scene.pbrt:6: NamedMaterial \"nope\" was never made"),
+        "{e}"
+    );
+    let twice = format!("{CAM}WorldBegin\n{make}{make}NamedMaterial \"red\"\n{TRI}");
+    let e = load_err(&dir, &twice);
+    assert!(
+        e.contains("scene.pbrt:7: named material \"red\" redefined"),
+        "{e}"
+    );
+    let s = load_lenient(&dir, &twice).expect("lenient");
+    assert!(has_warning(&s, "redefined"), "{:?}", s.warnings);
+}
+
 #[test]
 fn byte_order_marks_are_skipped() {
     let dir = scratch("pbrt_bom");

@@ -481,6 +481,7 @@ impl Importer {
     /// Loads the PLY files (in parallel), places every shape and builds the scene.
     pub(crate) fn finish(mut self, path: &Path, ov: &Overrides) -> Result<Scene> {
         self.check_textures()?;
+        self.check_materials()?;
         let mut files: Vec<PathBuf> = Vec::new();
         let mut seen = std::collections::HashSet::new();
         for s in &self.shapes {

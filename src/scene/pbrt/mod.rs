@@ -27,7 +27,7 @@ use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::obj::MeshData;
 use crate::scene::ply::PlyMesh;
-use crate::scene::{Overrides, Scene};
+use crate::scene::{Material, Overrides, Scene};
 use glam::{DMat4, DVec3};
 use lexer::{excerpt, Cursor, Params, Tok};
 use materials::Tex;
@@ -166,6 +166,12 @@ pub(crate) struct Importer {
     pub(crate) approximations: BTreeSet<String>,
     pub(crate) textures: HashMap<String, Tex>,
     named_materials: HashMap<String, Option<u32>>,
+    /// Named materials used before their `MakeNamedMaterial` (pbrt-v4 looks names up once
+    /// the whole scene is read): the material slot the shapes took, and the first use.
+    pending_materials: HashMap<String, (u32, At)>,
+    /// Slots of named materials made `interface` after their use: shapes with them are
+    /// dropped, as shapes of an interface material are.
+    interface_slots: Vec<u32>,
     coordinate_systems: HashMap<String, DMat4>,
     objects: HashMap<String, Vec<Shape>>,
     object: Option<(String, Vec<Shape>)>,
@@ -179,6 +185,30 @@ pub(crate) struct Importer {
 }
 
 impl Importer {
+    /// Once every file is read: a named material used but never made is an error at its
+    /// first use; shapes of one made `interface` after their use are dropped.
+    pub(crate) fn check_materials(&mut self) -> Result<()> {
+        let first = self
+            .pending_materials
+            .iter()
+            .min_by(|a, b| (&a.1 .1 .0, a.1 .1 .1).cmp(&(&b.1 .1 .0, b.1 .1 .1)));
+        if let Some((n, (_, at))) = first {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!("NamedMaterial {} was never made", excerpt(n)),
+            ));
+        }
+        if !self.interface_slots.is_empty() {
+            let slots = std::mem::take(&mut self.interface_slots);
+            self.shapes.retain(|s| !slots.contains(&s.material));
+            for list in self.objects.values_mut() {
+                list.retain(|s| !slots.contains(&s.material));
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn warn(&mut self, at: &At, line: usize, msg: impl Into<String>) {
         self.warnings
             .push(format!("{}:{line}: {}", at.0.display(), msg.into()));
@@ -272,6 +302,8 @@ impl Importer {
             approximations: BTreeSet::new(),
             textures: HashMap::new(),
             named_materials: HashMap::new(),
+            pending_materials: HashMap::new(),
+            interface_slots: Vec::new(),
             coordinate_systems: HashMap::new(),
             objects: HashMap::new(),
             object: None,
@@ -556,17 +588,41 @@ impl Importer {
                         excerpt(&n)
                     )));
                 }
+                if self.named_materials.contains_key(&n) {
+                    // pbrt-v4 refuses this; pbrt-v3 let the last definition win.
+                    self.unknown(
+                        &at,
+                        at.1,
+                        format!("named material {} redefined", excerpt(&n)),
+                    )?;
+                }
                 let m = self.material(&ty, &n, &ps, &at)?;
+                if let Some((slot, _)) = self.pending_materials.remove(&n) {
+                    match m {
+                        Some(i) => {
+                            let made = self.data.materials[i as usize].clone();
+                            self.data.materials[slot as usize] = made;
+                        }
+                        None => self.interface_slots.push(slot),
+                    }
+                }
                 self.named_materials.insert(n, m);
             }
             "NamedMaterial" => {
                 let n = c.string("a material name")?;
-                match self.named_materials.get(&n) {
-                    Some(m) => self.state.material = *m,
-                    None => {
-                        return Err(c.error(format!("NamedMaterial {} was never made", excerpt(&n))))
-                    }
-                }
+                self.state.material =
+                    match (self.named_materials.get(&n), self.pending_materials.get(&n)) {
+                        (Some(m), _) => *m,
+                        (None, Some((slot, _))) => Some(*slot),
+                        // Made further on, or never (an error once every file is read): a
+                        // slot that `MakeNamedMaterial` fills.
+                        (None, None) => {
+                            let slot = self.data.materials.len() as u32;
+                            self.data.materials.push(Material::default_named(&n));
+                            self.pending_materials.insert(n, (slot, at.clone()));
+                            Some(slot)
+                        }
+                    };
             }
             "Texture" => {
                 let n = c.string("a texture name")?;
