@@ -247,18 +247,12 @@ fn only_regular_files_are_replaced_and_dash_is_standard_output() {
     // at once, and it stays the device it was; nothing is created beside it.
     std::os::unix::fs::symlink("/dev/null", dir.join("null-link.exr")).expect("symlink");
     let before = snapshot(&dir);
-    let res = render(&scene)
+    render(&scene)
         .args(["--out", "/dev/null", "--png", "--stats", "/dev/null"])
         .args(["--save-vpls", "/dev/null", "--method", "lightcuts"])
         .args(["--cut-image", "/dev/null"])
         .current_dir(&dir)
-        .output()
-        .expect("run");
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+        .run_ok();
     render(&scene)
         .args(["--out", "null-link.exr", "--png", "/dev/null"])
         .current_dir(&dir)

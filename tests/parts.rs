@@ -124,17 +124,7 @@ fn cli_tiles_prepare_merge_and_refusals() {
     let scene = repo().join("scenes/cornell_mcguire/scene.toml");
     let scene = scene.to_str().expect("utf-8 path");
     let base = ["--width", "20", "--height", "12", "--vpls", "300", "-q"];
-    let run = |args: &[&str]| {
-        let out = manylight()
-            .args(args)
-            .current_dir(&d)
-            .output()
-            .expect("run manylight");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
+    let run = |args: &[&str]| run_in(&d, args, &[]);
     let ok = |args: &[&str]| {
         let (code, err) = run(args);
         assert_eq!(code, Some(0), "{args:?}: {err}");
@@ -470,15 +460,10 @@ fn parts_and_preparations_of_edited_inputs_are_refused() {
     let d = scratch("parts_edited_inputs");
     cornell_obj_and_scene(&d);
     let run = |args: &[&str]| {
-        let out = manylight()
-            .args(args)
-            .args(["--width", "16", "--height", "8", "--vpls", "200", "-q"])
-            .current_dir(&d)
-            .output()
-            .expect("run manylight");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
+        run_in(
+            &d,
+            args,
+            &["--width", "16", "--height", "8", "--vpls", "200", "-q"],
         )
     };
     let ok = |args: &[&str]| {
@@ -493,17 +478,7 @@ fn parts_and_preparations_of_edited_inputs_are_refused() {
             assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
         }
     };
-    let merge = |a: &str, b: &str| {
-        let out = manylight()
-            .args(["merge", a, b, "-o", "merged.exr"])
-            .current_dir(&d)
-            .output()
-            .expect("run manylight");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
+    let merge = |a: &str, b: &str| run_in(&d, &["merge", a, b, "-o", "merged.exr"], &[]);
     ok(&["prepare", "scene.toml", "-o", "prep.bin"]);
     ok(&["render", "scene.toml", "--part", "0/2", "-o", "p0.exr"]);
     ok(&[
@@ -549,6 +524,20 @@ fn parts_and_preparations_of_edited_inputs_are_refused() {
     let (code, err) = merge("p0.exr", "s1.exr");
     assert_eq!(code, Some(0), "{err}");
     assert!(!d.join("bad.exr").exists());
+}
+
+/// Runs `manylight ARGS EXTRA` in `dir`: its exit code and standard error.
+fn run_in(dir: &std::path::Path, args: &[&str], extra: &[&str]) -> (Option<i32>, String) {
+    let out = manylight()
+        .args(args)
+        .args(extra)
+        .current_dir(dir)
+        .output()
+        .expect("run manylight");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// The Cornell box OBJ/MTL and its scene file, copied into `dir`.
