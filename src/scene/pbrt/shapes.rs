@@ -1,6 +1,7 @@
 //! pbrt-v4 shapes as triangles ("File Format: Shapes"): `trianglemesh`, `plymesh`,
 //! `bilinearmesh` (each patch split into two triangles), and `sphere` and `disk`
-//! tessellated; and their placement into the scene's mesh data.
+//! tessellated; and their placement into the scene's mesh data. Also the `Shape` and
+//! `AreaLightSource` directives that make them.
 //!
 //! Orientation follows pbrt-v4: a triangle's normal is that of its winding, turned to the
 //! side of the shading normals when the mesh has them, else flipped when
@@ -8,13 +9,16 @@
 //! area light emits on that side; the scene's emitters emit on the winding side, so
 //! triangles are rewound where the two differ.
 
-use super::lexer::Params;
-use super::{At, Importer};
+use super::lexer::{excerpt, Params};
+use super::{AreaLight, At, Geometry, Importer, Shape, MAX_SHAPES, PBRT_SHAPES};
 use crate::error::{Error, Result};
+use crate::math::Rgb;
 use crate::scene::obj::TriShading;
 use crate::scene::ply::PlyMesh;
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use std::f64::consts::TAU;
+use std::path::Path;
+use std::sync::Arc;
 
 /// Segments around a tessellated sphere or disk (and half as many rings on a sphere).
 const SEGMENTS: usize = 64;
@@ -259,6 +263,189 @@ impl Importer {
                 normals: ns.filter(|n| n.iter().all(|v| *v != Vec3::ZERO)),
                 uvs: [uv(a), uv(b), uv(c)],
             });
+        }
+        Ok(())
+    }
+}
+
+/// The `AreaLightSource` and `Shape` directives.
+impl Importer {
+    /// `AreaLightSource`: the emission of the shapes that follow.
+    pub(super) fn area_light(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        self.known_type(at, "area light", ty, &["diffuse"])?;
+        if ty != "diffuse" {
+            self.approx(
+                at,
+                format!("area light {} unsupported: shape not emissive", excerpt(ty)),
+            );
+            self.state.area = None;
+            return Ok(());
+        }
+        let l = self.spectrum_or(ps, "L", Rgb::ONE, at)?;
+        let scale = ps.float_or("scale", 1.0);
+        let power = ps.float("power").filter(|&p| p > 0.0);
+        if ps.string("filename").is_some() {
+            self.approx(at, "area light image ignored");
+        }
+        let radiance = l * scale as f32;
+        if !crate::limits::emission_ok(radiance, crate::limits::MAX_EMISSION)
+            || !power.is_none_or(f64::is_finite)
+        {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!(
+                    "AreaLightSource: L × scale {} {}",
+                    radiance,
+                    crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                ),
+            ));
+        }
+        let two_sided = ps.bool_or("twosided", false);
+        self.report_unused(ps, at, "AreaLightSource \"diffuse\"")?;
+        self.state.area = Some(AreaLight {
+            radiance,
+            power,
+            two_sided,
+        });
+        Ok(())
+    }
+
+    /// `Shape`: its geometry, placed by the current transform, with the current material
+    /// and area light.
+    pub(super) fn shape(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
+        let mut by_normals = false;
+        let geometry = match ty {
+            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
+                if ty == "loopsubdiv" {
+                    self.approx(at, "loopsubdiv rendered as its control mesh");
+                    ps.ignore("levels");
+                }
+                // The mesh's arrays, about half its parameters' (f32 and u32 for f64), are
+                // built while the parameters are held.
+                let (name, bytes) = (format!("{ty} and its parameters"), ps.bytes());
+                self.reserve_parse(&name, bytes.saturating_add(bytes / 2), &at.0)?;
+                let m = inline_mesh(ps, ty == "bilinearmesh", at)?;
+                self.held = self.held.saturating_add(m.bytes());
+                by_normals = ty != "loopsubdiv" && m.normals.is_some();
+                Geometry::Mesh(Arc::new(m))
+            }
+            "plymesh" => {
+                let Some(f) = ps.string("filename") else {
+                    // A misspelt parameter is what the user needs to hear of first.
+                    for k in ["displacement", "edgelength", "alpha", "emissionfilename"] {
+                        ps.ignore(k);
+                    }
+                    self.report_unused(ps, at, "shape \"plymesh\"")?;
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "shape \"plymesh\" needs \"string filename\"",
+                    ));
+                };
+                let path = at.0.parent().unwrap_or(Path::new(".")).join(f);
+                if let Err(r) = crate::input::regular_file(&path) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("plymesh: mesh file '{}': {r}", path.display()),
+                    ));
+                }
+                for k in ["displacement", "edgelength"] {
+                    if ps.get(k, &["texture", "float", "string"]).is_some() {
+                        self.approx(at, format!("plymesh {k} ignored"));
+                    }
+                }
+                by_normals = true;
+                Geometry::Ply(path)
+            }
+            "sphere" => {
+                let r = ps.float_or("radius", 1.0);
+                if ps.float("zmin").is_some()
+                    || ps.float("zmax").is_some()
+                    || ps.float("phimax").is_some()
+                {
+                    self.approx(at, "partial sphere rendered whole");
+                }
+                if !(r.is_finite() && r > 0.0) {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "sphere: radius must be finite and > 0",
+                    ));
+                }
+                Geometry::Mesh(Arc::new(sphere(r)))
+            }
+            "disk" => {
+                let (h, r, ri) = (
+                    ps.float_or("height", 0.0),
+                    ps.float_or("radius", 1.0),
+                    ps.float_or("innerradius", 0.0),
+                );
+                if ps.float("phimax").is_some() {
+                    self.approx(at, "partial disk rendered whole");
+                }
+                if !(h.is_finite()
+                    && r.is_finite()
+                    && ri.is_finite()
+                    && r > 0.0
+                    && (0.0..r).contains(&ri))
+                {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        "disk: need 0 <= innerradius < radius, all finite",
+                    ));
+                }
+                Geometry::Mesh(Arc::new(disk(h, r, ri)))
+            }
+            other => {
+                self.known_type(at, "shape", other, PBRT_SHAPES)?;
+                self.warn(
+                    at,
+                    at.1,
+                    format!("shape {} unsupported: skipped", excerpt(other)),
+                );
+                for p in &ps.list {
+                    ps.ignore(&p.name);
+                }
+                return Ok(());
+            }
+        };
+        for k in ["alpha", "emissionfilename"] {
+            if ps.get(k, &["float", "texture", "string"]).is_some() {
+                self.approx(at, format!("shape {k} ignored"));
+            }
+        }
+        self.report_unused(ps, at, &format!("shape {}", excerpt(ty)))?;
+        let Some(material) = self.state.material else {
+            // `interface`: a medium boundary that pbrt does not render either.
+            return Ok(());
+        };
+        let shape = Shape {
+            geometry,
+            ctm: self.state.ctm,
+            reverse: self.state.reverse,
+            by_normals,
+            material,
+            area: self.state.area,
+            at: at.clone(),
+        };
+        if self.object.is_some() && shape.area.is_some() {
+            self.approx(at, "area light inside an object instance");
+        }
+        match &mut self.object {
+            Some((_, list)) => list.push(shape),
+            None => {
+                if self.shapes.len() >= MAX_SHAPES {
+                    return Err(Error::input(
+                        &at.0,
+                        Some(at.1),
+                        format!("more than {MAX_SHAPES} shapes"),
+                    ));
+                }
+                self.shapes.push(shape)
+            }
         }
         Ok(())
     }
