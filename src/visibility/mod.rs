@@ -27,6 +27,7 @@ pub use motion::TimeSteps;
 pub mod brute;
 pub mod bvh;
 #[cfg(embree)]
+#[allow(unsafe_code)]
 pub mod embree;
 pub mod motion;
 
