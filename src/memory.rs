@@ -170,12 +170,24 @@ pub fn check_against(e: &Estimate, limit: u64, what: &str) -> std::result::Resul
         .map(|(name, b)| format!("{name} {}", human(*b)))
         .collect();
     Err(format!(
-        "{what} would need about {} of memory (largest first: {}) but {} is available; \
-         lower the VPL count, the image size or spp, or use smaller images",
+        "{what} would need about {} of memory (largest first: {}) but {} is available; {}",
         human(total),
         parts.join(", "),
-        human(limit)
+        human(limit),
+        advice(what)
     ))
+}
+
+/// What a user can do about a refusal of `what`.
+fn advice(what: &str) -> &'static str {
+    match what {
+        // The scene's own files, before anything of a render exists.
+        "loading it" => "its meshes and images need more memory than this machine has free",
+        "this merge" | "this comparison" => {
+            "the images need more memory than this machine has free"
+        }
+        _ => "lower the VPL count, the image size or spp, or use smaller images",
+    }
 }
 
 /// [`check_against`] the process's [`limit`] (no limit known: accepted), as a usage error.
