@@ -3,8 +3,8 @@
 //! ray, and the conventions where the rays miss), read back with the exr crate rather
 //! than our reader; the image itself is unchanged by them; bad lists are refused.
 
-use crate::cli::{manylight, scratch};
 use crate::common::RunOk;
+use crate::common::{manylight, scratch};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -1,8 +1,8 @@
 //! Bad input of every kind the renderer reads: one error line naming the file, exit code
 //! 2, no panic and no output (the checks live in `cli::expect_input_error_with`).
 
-use crate::cli::{cornell_obj, expect_input_error_with, manylight, scratch, CAMERA};
 use crate::common::RunOk;
+use crate::common::{cornell_obj, expect_input_error_with, manylight, scratch, CAMERA};
 use std::path::Path;
 
 fn scene_text() -> String {

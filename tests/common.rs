@@ -343,3 +343,103 @@ impl Prepared {
         self.solve(g, &manylight::solver::brute::BruteForce::default())
     }
 }
+
+/// The `manylight` binary of this build, as a command to run.
+pub(crate) fn manylight() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_manylight"))
+}
+
+/// A fresh directory under the target dir for one test.
+pub(crate) fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+pub(crate) const CAMERA: &str = "[camera]\nposition = [0.0, 1.0, 6.8]\ntarget = [0.0, 1.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y = 19.5\nwidth = 16\nheight = 16\n";
+
+pub(crate) fn cornell_obj(dir: &Path) {
+    for f in ["CornellBox-Original.obj", "CornellBox-Original.mtl"] {
+        std::fs::copy(repo().join("scenes/cornell_mcguire").join(f), dir.join(f)).expect("copy");
+    }
+}
+
+/// The pixels of `f` as bits, for bit-identity checks.
+pub(crate) fn bits(f: &manylight::film::Film) -> Vec<[u32; 3]> {
+    f.pixels
+        .iter()
+        .map(|p| p.to_array().map(f32::to_bits))
+        .collect()
+}
+
+/// Runs `render` on `scene_text` and checks the failure: exit 2, one line naming
+/// `names_file` (and `line` when given), no panic, no output file.
+pub(crate) fn expect_input_error(
+    test: &str,
+    scene_text: &str,
+    names_file: &str,
+    line: Option<usize>,
+    extra: &[&str],
+) {
+    expect_input_error_with(test, &|_| {}, scene_text, names_file, line, extra);
+}
+
+/// [`expect_input_error`] after `setup` has changed the scene directory (it holds the
+/// Cornell box OBJ/MTL when `setup` runs).
+pub(crate) fn expect_input_error_with(
+    test: &str,
+    setup: &dyn Fn(&Path),
+    scene_text: &str,
+    names_file: &str,
+    line: Option<usize>,
+    extra: &[&str],
+) {
+    let dir = scratch(test);
+    cornell_obj(&dir);
+    setup(&dir);
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, scene_text).expect("write scene");
+    let out = dir.join("out.exr");
+    let res = manylight()
+        .arg("render")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .args(extra)
+        .output()
+        .expect("run");
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(
+        res.status.code(),
+        Some(2),
+        "{test}: exit code; stderr: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{test}: panicked: {stderr}");
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| !l.starts_with("manylight: note:"))
+        .collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "{test}: expected one error line, got: {stderr}"
+    );
+    assert!(
+        lines[0].contains(names_file),
+        "{test}: error does not name {names_file}: {stderr}"
+    );
+    if let Some(l) = line {
+        assert!(
+            lines[0].contains(&format!("{names_file}:{l}:")),
+            "{test}: error does not give line {l}: {stderr}"
+        );
+    }
+    assert!(!out.exists(), "{test}: output written despite the error");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{test}: temporary files left behind");
+}

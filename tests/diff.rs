@@ -2,8 +2,8 @@
 //! image's size is box-filtered down, the block and mean-colour metrics against values
 //! worked out by hand, and the side-by-side picture.
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use glam::Vec3;
 use manylight::film::{write_exr, Film};
 use std::path::Path;

@@ -1,8 +1,8 @@
 //! Effects are simulated only where the scene asks for them: a thin lens focuses its rays
 //! on the plane in focus, and the stats list exactly the effects a render simulated.
 
-use crate::cli::{cornell_obj, manylight, scratch, CAMERA};
 use crate::common::*;
+use crate::common::{cornell_obj, manylight, scratch, CAMERA};
 use glam::Vec3;
 
 /// Every lens ray through a pixel meets the pinhole ray on the plane in focus, and leaves

@@ -4,7 +4,7 @@
 //! determinism across thread counts, stats and bad flags.
 
 use crate::common::*;
-use crate::matrix::{assert_unbiased, brute, manylight, occluded_box, run, setup, Setup};
+use crate::matrix::{assert_unbiased, brute, occluded_box, run, setup, Setup};
 use glam::Vec3;
 use manylight::film::Film;
 use manylight::gather;

@@ -3,8 +3,8 @@
 //! files are refused, and finite input too large to render without overflow is refused at
 //! load. Each failure is one line naming the file or flag, exit code 2, no panic.
 
-use crate::cli::{cornell_obj, manylight, scratch, CAMERA};
 use crate::common::RunOk;
+use crate::common::{cornell_obj, manylight, scratch, CAMERA};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};

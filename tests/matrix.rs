@@ -15,7 +15,6 @@ use manylight::solver::lightslice::{LightSlice, LightSliceSettings};
 use manylight::solver::mrcs::{Mrcs, MrcsSettings};
 use manylight::solver::{Frame, Settings, Solver, SolverStats};
 use manylight::visibility::{self, Visibility};
-use std::process::Command;
 
 /// A closed box with an area light, a floating occluder (so visibility matters), a point
 /// light and a directional light (the latter can never enter: its column is zero).
@@ -304,10 +303,6 @@ fn error_falls_with_the_column_budget() {
         );
         assert!(errors[2] < 0.05, "{kind}: {errors:?}");
     }
-}
-
-pub(crate) fn manylight() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_manylight"))
 }
 
 /// Bit-identical images for 1 and 2 threads; the stats name rows, columns, slices,

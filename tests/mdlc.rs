@@ -3,8 +3,8 @@
 //! and gather points at far fewer shadow rays, stats, and bit-identical images for 1 and
 //! 2 threads. (Every hard case and the part split also run mdlc: `hard_cases`, `tiles`.)
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
 use manylight::gather::{self, GatherBuffer};

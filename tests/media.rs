@@ -4,8 +4,8 @@
 //! brute force on identical VPLs and points), a zero medium equal to none, and the
 //! stats/effects and scene-file errors.
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use glam::{DVec3, Vec3};
 use indicatif::ProgressBar;
 use manylight::film::metrics;

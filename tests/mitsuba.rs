@@ -2,8 +2,8 @@
 //! matrices worked by hand, `default`/`$name`, `ref`, `include`, both versions' spellings,
 //! and the warnings and errors that name the file and line.
 
-use crate::cli::{manylight, scratch};
 use crate::common::repo;
+use crate::common::{manylight, scratch};
 use crate::pbrt::{close, has_warning, load_as, load_ok, write};
 use glam::Vec3;
 use manylight::scene::{Overrides, Scene};

@@ -1,8 +1,8 @@
 //! Motion blur: time-stepped geometry in every backend, shutter times on gather points,
 //! and images against a closed form, brute force and the static pipeline.
 
-use crate::cli::{cornell_obj, expect_input_error_with, manylight, scratch, CAMERA};
 use crate::common::*;
+use crate::common::{cornell_obj, expect_input_error_with, manylight, scratch, CAMERA};
 use glam::Vec3;
 use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};

@@ -9,8 +9,8 @@
 //! values are usable (finite, in range). `MANYLIGHT_FUZZ_ITERS=N` runs `N` cases per
 //! parser instead, with no per-test time limit (for a longer local search).
 
-use crate::cli::scratch;
 use crate::common::repo;
+use crate::common::scratch;
 use manylight::error::Error;
 use manylight::film::{self, Film};
 use manylight::light::io as vpl_io;

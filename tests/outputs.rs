@@ -3,8 +3,8 @@
 //! outputs of a run are committed together, and a signal, a full disk or `kill -9` leaves
 //! every previous output byte-identical with no temporaries behind.
 
-use crate::cli::{cornell_obj, manylight, scratch, CAMERA};
 use crate::common::RunOk;
+use crate::common::{cornell_obj, manylight, scratch, CAMERA};
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -4,8 +4,8 @@
 //! (with the light trees, so Lightcuts' parts use the stored trees) and refuse a
 //! preparation of another scene or a corrupt one.
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
 use manylight::film::{
     read_exr, read_exr_metadata, write_exr, write_exr_image, ExrImage, Film, Window,
@@ -34,13 +34,6 @@ fn small_settings(method: &'static Method) -> Box<dyn Settings> {
         }),
         _ => (method.defaults)(),
     }
-}
-
-fn bits(f: &Film) -> Vec<[u32; 3]> {
-    f.pixels
-        .iter()
-        .map(|p| p.to_array().map(f32::to_bits))
-        .collect()
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! worked by hand, PLY bodies of every encoding, instancing, and the warnings and errors
 //! that name the file and line.
 
-use crate::cli::{manylight, scratch};
 use crate::common::repo;
+use crate::common::{manylight, scratch};
 use glam::Vec3;
 use manylight::scene::{Overrides, Scene};
 use std::path::{Path, PathBuf};

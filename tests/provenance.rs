@@ -2,8 +2,8 @@
 //! equals what `sha256sum` prints for the file; version, commit, command line, host,
 //! threads, times and peak memory are recorded.
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use std::process::Command;
 
 fn sha256sum(path: &std::path::Path) -> String {

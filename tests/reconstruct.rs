@@ -3,8 +3,8 @@
 //! rays at several samples per pixel; bit-identical for 1 and 2 threads, any Lightcuts
 //! block size and merged `--part` parts; the flags' refusals and the stats.
 
-use crate::cli::{manylight, scratch};
 use crate::common::*;
+use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
 use manylight::gather::{self, GatherBuffer};
@@ -66,13 +66,6 @@ fn run(s: &Setup, settings: &dyn Settings, region: Option<Region>) -> (Film, Sol
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
     assert!(f.pixels.iter().all(|p| p.min_element() >= 0.0), "negative");
     (f, st)
-}
-
-fn bits(f: &Film) -> Vec<[u32; 3]> {
-    f.pixels
-        .iter()
-        .map(|p| p.to_array().map(f32::to_bits))
-        .collect()
 }
 
 /// Against full cuts and brute force on identical VPLs and gather points (Cornell box

@@ -1,7 +1,7 @@
 //! Specular chains: camera rays through glass and off mirrors against closed forms and
 //! mirrored geometry, light paths through glass against the Fresnel transmittance.
 
-use crate::cli::scratch;
+use crate::common::scratch;
 use crate::common::Prepared;
 use crate::pbrt::write;
 use glam::Vec3;

@@ -6,18 +6,7 @@ use crate::common::*;
 use manylight::film::{metrics, write_exr, Film};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn manylight() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_manylight"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
-}
+use std::process::Output;
 
 fn cornell() -> PathBuf {
     repo().join("scenes/cornell_mcguire/scene.toml")

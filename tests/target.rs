@@ -47,9 +47,9 @@ fn the_chosen_knob_meets_the_target_for_every_method() {
 
 #[test]
 fn target_error_is_reported_and_bad_values_refused() {
-    let dir = crate::cli::scratch("target_error");
+    let dir = crate::common::scratch("target_error");
     let scene = repo().join("scenes/cornell_mcguire/scene.toml");
-    let res = crate::cli::manylight()
+    let res = crate::common::manylight()
         .args(["render"])
         .arg(&scene)
         .args(["--width", "24", "--height", "24", "--vpls", "300", "-q"])
@@ -76,7 +76,7 @@ fn target_error_is_reported_and_bad_values_refused() {
         Some(true)
     );
     for bad in ["0", "1", "-0.1", "nan"] {
-        let out = crate::cli::manylight()
+        let out = crate::common::manylight()
             .args(["render"])
             .arg(&scene)
             .args(["-q", "--target-error", bad, "-o"])
