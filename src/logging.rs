@@ -11,6 +11,41 @@
 use log::{Level, LevelFilter};
 use std::io::Write;
 
+/// Longest message printed whole; a longer one keeps its start and end around a count of
+/// what was left out (a 100 kB key quoted by a parser must not fill a batch log).
+pub const MAX_MESSAGE_CHARS: usize = 2000;
+
+/// `text` as one printable line: newlines, tabs and other control characters, and the
+/// bidirectional-override characters that reorder what a terminal shows, become escapes
+/// (`\n`, `\u{1b}`, `\u{202e}`); a message longer than [`MAX_MESSAGE_CHARS`] is shortened in
+/// its middle. Every message on standard error goes through here, so a file name or a
+/// scene value can neither split a message into lines nor drive the terminal.
+pub fn one_line(text: &str) -> String {
+    let mut out = String::with_capacity(text.len().min(MAX_MESSAGE_CHARS + 64));
+    for c in text.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control()
+                || ('\u{202a}'..='\u{202e}').contains(&c)
+                || ('\u{2066}'..='\u{2069}').contains(&c) =>
+            {
+                out.push_str(&format!("\\u{{{:x}}}", c as u32));
+            }
+            c => out.push(c),
+        }
+    }
+    let n = out.chars().count();
+    if n <= MAX_MESSAGE_CHARS {
+        return out;
+    }
+    let keep = MAX_MESSAGE_CHARS / 2;
+    let head: String = out.chars().take(keep).collect();
+    let tail: String = out.chars().skip(n - keep).collect();
+    format!("{head}… ({} characters left out) …{tail}", n - 2 * keep)
+}
+
 /// The level chosen by the flags (before `RUST_LOG`).
 pub fn level(quiet: bool, verbose: u8) -> LevelFilter {
     match (quiet, verbose) {
@@ -34,7 +69,11 @@ pub fn init(quiet: bool, verbose: u8) {
                 Level::Debug => "debug: ",
                 Level::Trace => "trace: ",
             };
-            writeln!(buf, "manylight: {kind}{}", record.args())
+            writeln!(
+                buf,
+                "manylight: {kind}{}",
+                one_line(&record.args().to_string())
+            )
         });
     if let Ok(spec) = std::env::var("RUST_LOG") {
         b.parse_filters(&spec);
@@ -45,6 +84,23 @@ pub fn init(quiet: bool, verbose: u8) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn messages_are_one_printable_line_of_bounded_length() {
+        assert_eq!(
+            one_line("a\nb\tc\u{1b}[31md\u{202e}e"),
+            "a\\nb\\tc\\u{1b}[31md\\u{202e}e"
+        );
+        assert_eq!(one_line("plain: ünïcode ✓"), "plain: ünïcode ✓");
+        let long = "k".repeat(100_000);
+        let short = one_line(&long);
+        assert!(
+            short.chars().count() < MAX_MESSAGE_CHARS + 64,
+            "{}",
+            short.len()
+        );
+        assert!(short.contains("98000 characters left out"), "{short}");
+    }
 
     #[test]
     fn flags_choose_the_level() {

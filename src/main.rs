@@ -48,7 +48,7 @@ fn main() -> ExitCode {
             });
             eprintln!(
                 "manylight: error: {} (see '{help}')",
-                first.strip_prefix("error: ").unwrap_or(&first)
+                manylight::logging::one_line(first.strip_prefix("error: ").unwrap_or(&first))
             );
             return ExitCode::from(2);
         }
@@ -58,7 +58,10 @@ fn main() -> ExitCode {
     match cli.threads {
         Some(n) => {
             if let Err(e) = manylight::pool::init(n) {
-                eprintln!("manylight: {e}");
+                eprintln!(
+                    "manylight: {}",
+                    manylight::logging::one_line(&e.to_string())
+                );
                 return ExitCode::from(2);
             }
         }
@@ -120,7 +123,10 @@ fn main() -> ExitCode {
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("manylight: error: {e}");
+            eprintln!(
+                "manylight: error: {}",
+                manylight::logging::one_line(&e.to_string())
+            );
             ExitCode::from(app::exit_code(&e))
         }
     }

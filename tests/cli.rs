@@ -793,3 +793,55 @@ fn info_shows_no_debug_text() {
     }
     assert!(seen >= 5, "only {seen} bundled scenes");
 }
+
+/// Every message is one printable line: a newline, a terminal escape or a bidirectional
+/// override in a name the user wrote is escaped, a 100,000-character value is shortened,
+/// and `pathtrace` reports a bad flag in one line and takes `-q`/`-v` too.
+#[test]
+fn messages_are_one_printable_line() {
+    let dir = scratch("one_line_messages");
+    let cases = [
+        format!("{CAMERA}[[mesh]]\nfile = \"a\\nb\\u202e\\u001b[31m.obj\"\n"),
+        format!("{CAMERA}[render]\nmethod = \"\"\"secret\nline\nthree\"\"\"\n"),
+        format!("{CAMERA}{} = 1\n", "k".repeat(100_000)),
+    ];
+    for (i, text) in cases.iter().enumerate() {
+        let scene = dir.join(format!("s{i}.toml"));
+        std::fs::write(&scene, text).expect("scene");
+        let res = manylight()
+            .arg("render")
+            .arg(&scene)
+            .args(["-o", "/dev/null"])
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert_eq!(res.status.code(), Some(2), "case {i}: {err}");
+        assert_eq!(err.lines().count(), 1, "case {i}: {err}");
+        assert!(
+            !err.contains('\u{1b}') && !err.contains('\u{202e}'),
+            "{err}"
+        );
+        assert!(err.len() < 3000, "case {i}: {} bytes", err.len());
+    }
+    let pathtrace = || std::process::Command::new(env!("CARGO_BIN_EXE_pathtrace"));
+    let res = pathtrace().arg("--bogus").output().expect("run");
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--bogus") && err.contains("pathtrace --help"),
+        "{err}"
+    );
+    cornell_obj(&dir);
+    let text = format!("{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n");
+    std::fs::write(dir.join("scene.toml"), text).expect("scene");
+    let res = pathtrace()
+        .args(["scene.toml", "--spp", "1", "-o", "pt.exr", "-q"])
+        .current_dir(&dir)
+        .run_ok();
+    assert!(
+        res.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+}

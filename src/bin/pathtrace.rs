@@ -31,13 +31,41 @@ struct Args {
     bounces: Option<u32>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Warnings and errors only.
+    #[arg(short, long, conflicts_with = "verbose")]
+    quiet: bool,
+    /// More messages (-vv: everything); `RUST_LOG` overrides this and `-q`.
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
 }
 
 fn main() -> ExitCode {
     if let Err(e) = manylight::output::install_signal_cleanup("pathtrace") {
         eprintln!("pathtrace: warning: cannot watch for signals: {e}");
     }
-    let a = Args::parse();
+    let a = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e)
+            if matches!(
+                e.kind(),
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion
+            ) =>
+        {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        // One line, as every other error, pointing at the help.
+        Err(e) => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or_default();
+            eprintln!(
+                "pathtrace: error: {} (see 'pathtrace --help')",
+                manylight::logging::one_line(first.strip_prefix("error: ").unwrap_or(first))
+            );
+            return ExitCode::from(2);
+        }
+    };
+    manylight::logging::init(a.quiet, a.verbose);
     let ov = Overrides {
         width: a.width,
         height: a.height,
@@ -102,18 +130,23 @@ fn main() -> ExitCode {
             manylight::film::stage_png(&mut files, p, &film, 0.0)?;
         }
         files.commit()?;
-        eprintln!(
-            "pathtrace: {} spp, {:.1} s, {}",
-            a.spp,
-            t.elapsed().as_secs_f64(),
-            a.out.display()
-        );
+        if !a.quiet {
+            eprintln!(
+                "pathtrace: {} spp, {:.1} s, {}",
+                a.spp,
+                t.elapsed().as_secs_f64(),
+                a.out.display()
+            );
+        }
         Ok(())
     };
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pathtrace: error: {e}");
+            eprintln!(
+                "pathtrace: error: {}",
+                manylight::logging::one_line(&e.to_string())
+            );
             ExitCode::from(2)
         }
     }
