@@ -174,31 +174,42 @@ pub fn parse_inputs_json(text: &str) -> Option<Vec<(String, String)>> {
         .collect()
 }
 
-/// The first difference between two input lists (in the order the scene read them), as
-/// words: which input differs or is read by one and not the other, `in_a` and `in_b`
-/// saying whose list is whose ("in p0.exr", "when prepared"). `None` when every input has
-/// the same digest in both (a path may differ: the same contents moved).
+/// The first difference between two input lists, as words: which input differs or is read
+/// by one and not the other, `in_a` and `in_b` saying whose list is whose ("by p0.exr",
+/// "when prepared"). Inputs are matched by path; when the lists hold the same digests in
+/// the same order they agree whatever the paths (the same files named from another
+/// directory). `None` when they agree.
 pub fn inputs_differ(
     a: &[(String, String)],
     b: &[(String, String)],
     in_a: &str,
     in_b: &str,
 ) -> Option<String> {
+    let digests = |l: &[(String, String)]| l.iter().map(|(_, d)| d.clone()).collect::<Vec<_>>();
+    if digests(a) == digests(b) {
+        return None;
+    }
     let short = |d: &str| d.get(..12).unwrap_or(d).to_string();
-    (0..a.len().max(b.len())).find_map(|i| match (a.get(i), b.get(i)) {
-        (Some((pa, da)), Some((pb, db))) if da != db => Some(if pa == pb {
-            format!(
-                "input {pa} differs (sha256 {}… {in_a}, {}… {in_b})",
-                short(da),
-                short(db)
-            )
-        } else {
-            format!("input {pa} {in_a} is {pb}, with other contents, {in_b}")
-        }),
-        (Some((pa, _)), None) => Some(format!("input {pa} is read {in_a} but not {in_b}")),
-        (None, Some((pb, _))) => Some(format!("input {pb} is read {in_b} but not {in_a}")),
-        _ => None,
-    })
+    let find =
+        |l: &[(String, String)], p: &str| l.iter().find(|(q, _)| q == p).map(|(_, d)| d.clone());
+    for (p, da) in a {
+        match find(b, p) {
+            Some(db) if &db != da => {
+                return Some(format!(
+                    "input {p} differs (sha256 {}… {in_a}, {}… {in_b})",
+                    short(da),
+                    short(&db)
+                ))
+            }
+            Some(_) => {}
+            None => return Some(format!("input {p} is read {in_a} but not {in_b}")),
+        }
+    }
+    if let Some((p, _)) = b.iter().find(|(p, _)| find(a, p).is_none()) {
+        return Some(format!("input {p} is read {in_b} but not {in_a}"));
+    }
+    // The same paths with the same digests in another order.
+    Some("the inputs were read in another order".into())
 }
 
 impl Provenance {
@@ -276,6 +287,26 @@ mod tests {
             escape_os(OsStr::new("plain/scene.toml")),
             "plain/scene.toml"
         );
+    }
+
+    #[test]
+    fn input_lists_are_matched_by_path() {
+        let l = |v: &[(&str, &str)]| -> Vec<(String, String)> {
+            v.iter()
+                .map(|(p, d)| (p.to_string(), d.to_string()))
+                .collect()
+        };
+        let a = l(&[("s.pbrt", "1"), ("box.ply", "2")]);
+        // One more input in the middle names that input, not the one after it.
+        let b = l(&[("s.pbrt", "1"), ("extra.inc", "9"), ("box.ply", "2")]);
+        let why = inputs_differ(&a, &b, "by a", "by b").expect("differ");
+        assert_eq!(why, "input extra.inc is read by b but not by a");
+        let c = l(&[("s.pbrt", "1"), ("box.ply", "3")]);
+        let why = inputs_differ(&a, &c, "by a", "by c").expect("differ");
+        assert!(why.starts_with("input box.ply differs"), "{why}");
+        // The same files named from elsewhere agree.
+        let d = l(&[("/abs/s.pbrt", "1"), ("/abs/box.ply", "2")]);
+        assert_eq!(inputs_differ(&a, &d, "by a", "by d"), None);
     }
 
     #[test]

@@ -382,12 +382,25 @@ fn bad_matrix_flags_are_usage_errors() {
         &["--rows", "-3"][..],
         &["--defensive", "-1"][..],
         &["--defensive", "nan"][..],
+        &["--defensive", "1e30"][..],
     ] {
         let out = dir.join("x.exr");
+        // LightSlice's own flags with LightSlice, so that their values are what is refused.
+        let own = [
+            "--slices",
+            "--neighbours",
+            "--global-columns",
+            "--defensive",
+        ];
+        let method = if flags.iter().any(|f| own.contains(f)) {
+            "lightslice"
+        } else {
+            "mrcs"
+        };
         let res = manylight()
             .arg("render")
             .arg(&scene)
-            .args(["--method", "mrcs", "--width", "8", "--height", "8"])
+            .args(["--method", method, "--width", "8", "--height", "8"])
             .args(flags)
             .arg("--out")
             .arg(&out)
@@ -396,6 +409,7 @@ fn bad_matrix_flags_are_usage_errors() {
         assert_eq!(res.status.code(), Some(2), "{flags:?}");
         let err = String::from_utf8_lossy(&res.stderr);
         assert!(!err.contains("panicked"), "{flags:?}: {err}");
+        assert!(!err.contains("is a flag of"), "{flags:?}: {err}");
         assert!(!out.exists(), "{flags:?}: output written");
     }
 }

@@ -5,6 +5,9 @@ use crate::solver::matrix::args::{check_dim, MatrixArgs, COLUMNS_KNOB, MATRIX_FL
 use crate::solver::method::{self, args, Flags, Knob, Method, Settings};
 use crate::solver::Solver;
 
+/// Largest `--defensive` share.
+const MAX_DEFENSIVE: f64 = 1e6;
+
 /// LightSlice's own flags (the column budget is shared with MRCS: [`MatrixArgs`]).
 #[derive(clap::Args, Debug)]
 #[command(next_help_heading = "LightSlice")]
@@ -54,9 +57,11 @@ fn from_args(m: &clap::ArgMatches) -> Result<Box<dyn Settings>, String> {
             "--global-columns ({global_columns}) must not exceed --columns ({columns})"
         ));
     }
-    if !(own.defensive.is_finite() && own.defensive >= 0.0) {
+    // A share of the global norm: beyond 10⁶ the pdf is the global norm's alone, and far
+    // larger values overflow the weights.
+    if !(0.0..=MAX_DEFENSIVE).contains(&own.defensive) {
         return Err(format!(
-            "--defensive must be finite and >= 0, got {}",
+            "--defensive must be in 0..=1e6, got {}",
             own.defensive
         ));
     }
