@@ -226,7 +226,13 @@ fn scene_files_load_environment_maps() {
         (
             "[[light]]\ntype = \"environment\"\nfile = \"missing.exr\"\n",
             "",
-            "missing.exr",
+            "scene.toml:7: environment file \"missing.exr\": ",
+        ),
+        // Texels out of bounds name the scene's line and the file.
+        (
+            "[[light]]\ntype = \"environment\"\nfile = \"sky.exr\"\nscale = 1e30\n",
+            "",
+            "scene.toml:7: environment file \"sky.exr\": ",
         ),
         ("[[light]]\ntype = \"environment\"\n", "", "scene.toml:7"),
         (

@@ -413,24 +413,32 @@ impl Scene {
                         (Some(f), None) => {
                             let file = dir.join(f);
                             env_file = Some(file.clone());
-                            let (w, h, texels) = load_environment_map(&file, &mut data.memory)?;
+                            // Errors name the scene's line and the file as it wrote it.
+                            let at_line = |e: Error| match e {
+                                Error::Input { .. } => {
+                                    check.error(l, format!("environment file \"{f}\": {e}"))
+                                }
+                                other => other,
+                            };
+                            let (w, h, texels) =
+                                load_environment_map(&file, &mut data.memory).map_err(at_line)?;
                             let texels: Vec<Rgb> = texels.into_iter().map(|t| t * scale).collect();
                             let max = crate::limits::MAX_EMISSION;
                             if let Some(i) = texels
                                 .iter()
                                 .position(|&t| !crate::limits::emission_ok(t, max))
                             {
-                                return Err(Error::input(
+                                return Err(at_line(Error::input(
                                     &file,
                                     None,
                                     format!(
-                                        "environment map texel ({}, {}) times scale {scale} is {:?}, which {}",
+                                        "environment map texel ({}, {}) times scale {scale} is {}, which {}",
                                         i % w,
                                         i / w,
-                                        texels[i].to_array(),
+                                        texels[i],
                                         crate::limits::emission_rule(max)
                                     ),
-                                ));
+                                )));
                             }
                             Environment::new(w, h, texels, rotation.to_radians(), env_count)
                         }
