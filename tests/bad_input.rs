@@ -570,3 +570,11 @@ fn pbrt_image_textures_are_bounded_after_scale_at_load() {
         .fold(0.0, f32::max);
     assert_eq!(max, 1.0);
 }
+
+/// A camera that cannot look anywhere names the line of its target.
+#[test]
+fn degenerate_camera_names_its_line() {
+    let scene = "[camera]\nposition = [0.0, 1.0, 6.8]\ntarget = [0.0, 1.0, 6.8]\nfov_y = 19.5\n\
+                 width = 8\nheight = 8\n[[mesh]]\nfile = \"CornellBox-Original.obj\"\n";
+    crate::common::expect_input_error("camera_degenerate", scene, "scene.toml", Some(3), &[]);
+}

@@ -239,21 +239,16 @@ impl Scene {
             if !crate::limits::position_ok(v) {
                 return Err(check.error(
                     at,
-                    format!(
-                        "camera.{name} {}, got {:?}",
-                        crate::limits::position_rule(),
-                        v.to_array()
-                    ),
+                    format!("camera.{name} {}, got {v}", crate::limits::position_rule()),
                 ));
             }
         }
         if !up.is_finite() {
-            return Err(Error::input(path, None, "camera.up must be finite"));
+            return Err(check.error(&c.target, "camera.up must be finite"));
         }
         let camera = Camera::new(pos, target, up, fov, width, height).ok_or_else(|| {
-            Error::input(
-                path,
-                None,
+            check.error(
+                &c.target,
                 "camera: target equals position, or up is parallel to the view direction",
             )
         })?;
