@@ -578,3 +578,18 @@ fn degenerate_camera_names_its_line() {
                  width = 8\nheight = 8\n[[mesh]]\nfile = \"CornellBox-Original.obj\"\n";
     crate::common::expect_input_error("camera_degenerate", scene, "scene.toml", Some(3), &[]);
 }
+
+/// An OBJ that starts with a UTF-8 byte-order mark loads like one without it.
+#[test]
+fn obj_byte_order_mark_is_skipped() {
+    let dir = scratch("obj_bom");
+    write(
+        &dir,
+        "bom.obj",
+        "\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    write(&dir, "scene.toml", &mesh_scene("bom.obj"));
+    let s = manylight::scene::Scene::load(&dir.join("scene.toml"), &Default::default())
+        .expect("an OBJ with a BOM loads");
+    assert_eq!(s.indices.len(), 1);
+}

@@ -50,13 +50,24 @@ const OBJ_OPTIONS: tobj::LoadOptions = tobj::LoadOptions {
     ignore_lines: true,
 };
 
+/// `file` buffered, past a UTF-8 byte-order mark if it starts with one (editors on
+/// Windows write one; tobj would read it as part of the first statement).
+fn without_bom(file: std::fs::File) -> std::io::BufReader<std::fs::File> {
+    use std::io::BufRead;
+    let mut r = std::io::BufReader::new(file);
+    if r.fill_buf().is_ok_and(|b| b.starts_with(b"\xEF\xBB\xBF")) {
+        r.consume(3);
+    }
+    r
+}
+
 /// The geometry of the OBJ at `path` as one vertex-indexed mesh, its MTL libraries not
 /// read (importers that give shapes their own materials: Mitsuba's `obj` shape). Vertex
 /// normals and texture coordinates are kept when every vertex has them.
 pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
     let (file, _) = crate::input::open(path)?;
     let no_mtl = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
-    let (models, _) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &OBJ_OPTIONS, no_mtl)
+    let (models, _) = tobj::load_obj_buf(&mut without_bom(file), &OBJ_OPTIONS, no_mtl)
         .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
     let mut m = super::ply::PlyMesh::default();
     let (mut normals, mut uvs) = (Vec::new(), Vec::new());
@@ -267,7 +278,7 @@ impl MeshData {
             r
         };
         let (file, _) = crate::input::open(path)?;
-        let (models, mats) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &opts, loader)
+        let (models, mats) = tobj::load_obj_buf(&mut without_bom(file), &opts, loader)
             .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
         if let Some(e) = short_colour.into_inner() {
             return Err(e);
