@@ -588,3 +588,49 @@ fn mean_rel_error(a: &Film, b: &Film) -> f64 {
     assert!(k > 100, "{k} lit pixels");
     s / k as f64
 }
+
+/// A Radiance HDR `map_Ke` keeps its linear values above 1 (an 8-bit decode would cap
+/// them), and a texel beyond the emission bound is refused at load naming the file.
+#[test]
+fn hdr_emission_textures_keep_their_range() {
+    use manylight::scene::Overrides;
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("map_ke_hdr");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("dir");
+    let hdr = |v: f32| {
+        let px = vec![image::Rgb([v, v, v]); 4];
+        let mut out = Vec::new();
+        image::codecs::hdr::HdrEncoder::new(&mut out)
+            .encode(&px, 2, 2)
+            .expect("encode hdr");
+        out
+    };
+    std::fs::write(dir.join("bright.hdr"), hdr(8.0)).expect("hdr");
+    std::fs::write(dir.join("huge.hdr"), hdr(1e30)).expect("hdr");
+    let load = |tex: &str| {
+        std::fs::write(
+            dir.join("lamp.mtl"),
+            format!("newmtl lamp\nKd 0 0 0\nKe 1 1 1\nmap_Ke {tex}\n"),
+        )
+        .expect("mtl");
+        std::fs::write(
+            dir.join("lamp.obj"),
+            "mtllib lamp.mtl\nv -1 1 -1\nv 1 1 -1\nv 1 1 1\nv -1 1 1\nvt 0 0\nvt 1 0\nvt 1 1\n\
+             vt 0 1\nusemtl lamp\nf 1/1 2/2 3/3 4/4\n",
+        )
+        .expect("obj");
+        std::fs::write(
+            dir.join("scene.toml"),
+            "[camera]\nposition = [0.0, 0.5, 3.0]\ntarget = [0.0, 1.0, 0.0]\nfov_y = 60.0\n\
+             width = 8\nheight = 8\n[[mesh]]\nfile = \"lamp.obj\"\n",
+        )
+        .expect("scene");
+        Scene::load(&dir.join("scene.toml"), &Overrides::default())
+    };
+    let scene = load("bright.hdr").expect("scene");
+    // Radiance 8 over a 2×2 emitter: power π·8·4.
+    let power = scene.area_power();
+    assert!((power.x / (PI * 32.0) - 1.0).abs() < 0.01, "power {power}");
+    let e = load("huge.hdr").err().expect("refused").to_string();
+    assert!(e.contains("huge.hdr") && e.contains("texel"), "{e}");
+}

@@ -491,22 +491,51 @@ impl MeshData {
                 px.saturating_mul(bpp + 3),
                 path,
             )
-        })?
-        .into_rgb8();
-        let (w, h) = img.dimensions();
+        })?;
+        let (w, h) = (img.width(), img.height());
         if w == 0 || h == 0 {
             return Err(Error::input(path, None, "texture is empty"));
         }
-        let texels = img
-            .pixels()
-            .map(|p| {
-                Rgb::new(
-                    srgb_to_linear(p[0]),
-                    srgb_to_linear(p[1]),
-                    srgb_to_linear(p[2]),
-                )
-            })
-            .collect();
+        // A floating-point image (Radiance HDR) is linear and unbounded: kept as it is and
+        // bounded like every texel; 8-bit images are sRGB.
+        let float = matches!(
+            img.color(),
+            image::ColorType::Rgb32F | image::ColorType::Rgba32F
+        );
+        let texels: Vec<Rgb> = if !float {
+            img.into_rgb8()
+                .pixels()
+                .map(|p| {
+                    Rgb::new(
+                        srgb_to_linear(p[0]),
+                        srgb_to_linear(p[1]),
+                        srgb_to_linear(p[2]),
+                    )
+                })
+                .collect()
+        } else {
+            img.into_rgb32f()
+                .pixels()
+                .map(|p| Rgb::new(p[0], p[1], p[2]))
+                .collect()
+        };
+        let max = crate::limits::MAX_TEXEL;
+        if let Some(i) = texels
+            .iter()
+            .position(|&t| !crate::limits::emission_ok(t, max))
+        {
+            return Err(Error::input(
+                path,
+                None,
+                format!(
+                    "texel ({}, {}) is {}, which {}",
+                    i % w as usize,
+                    i / w as usize,
+                    texels[i],
+                    crate::limits::emission_rule(max)
+                ),
+            ));
+        }
         self.textures.push(Texture {
             width: w as usize,
             height: h as usize,
