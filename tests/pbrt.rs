@@ -1034,3 +1034,50 @@ fn two_sided_area_lights_emit_from_both_faces() {
     );
     assert_eq!(dark, 0.0);
 }
+
+/// A file the scene names that cannot be decoded is still one of its inputs: a render
+/// whose output would overwrite it is refused, naming both, and the file is unchanged.
+#[test]
+fn undecodable_files_the_scene_names_are_inputs_an_output_may_not_overwrite() {
+    let dir = scratch("pbrt_undecodable_inputs");
+    std::fs::write(dir.join("bad.png"), "not an image\n").expect("write");
+    std::fs::write(dir.join("env.exr"), "not an image either\n").expect("write");
+    let cases = [
+        (
+            "tx.pbrt",
+            "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"bad.png\"\n\
+             Material \"diffuse\" \"texture reflectance\" \"t\"\n",
+            "bad.png",
+            "--png",
+        ),
+        (
+            "env.pbrt",
+            "LightSource \"infinite\" \"string filename\" \"env.exr\"\n",
+            "env.exr",
+            "--out",
+        ),
+    ];
+    for (name, body, victim, flag) in cases {
+        let scene = write(&dir, name, &format!("{CAM}WorldBegin\n{body}{TRI}"));
+        let before = std::fs::read(dir.join(victim)).expect("read");
+        let mut cmd = manylight();
+        cmd.arg("render").arg(&scene);
+        if flag == "--png" {
+            cmd.arg("--out").arg(dir.join("o.exr"));
+        }
+        let out = cmd
+            .arg(flag)
+            .arg(dir.join(victim))
+            .args(["--width", "8", "--height", "8", "--vpls", "50", "-q"])
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(victim), "{name}: {err}");
+        assert_eq!(
+            std::fs::read(dir.join(victim)).expect("read"),
+            before,
+            "{name}"
+        );
+    }
+}

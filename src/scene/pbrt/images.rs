@@ -15,7 +15,8 @@ impl Importer {
     /// by `scale`. The outer error is for texels that, times `scale`, are not finite, are
     /// negative or exceed [`crate::limits::MAX_TEXEL`]: always an error, at `at`, naming
     /// the file. The inner one is for a file that cannot be read, which the caller may
-    /// pass over with a warning.
+    /// pass over with a warning; the file is then still one of the scene's inputs if it
+    /// exists, so that no output of the render may overwrite it.
     pub(crate) fn load_image(
         &mut self,
         path: &Path,
@@ -25,7 +26,14 @@ impl Importer {
     ) -> Result<Result<u32>> {
         let id = match self.read_image(path, linear) {
             Ok(id) => id,
-            Err(e) => return Ok(Err(e)),
+            Err(e) => {
+                if crate::input::regular_file(path).is_ok()
+                    && !self.data.files.iter().any(|f| f == path)
+                {
+                    self.data.files.push(path.to_path_buf());
+                }
+                return Ok(Err(e));
+            }
         };
         texels_bounded(&self.data.textures[id as usize], path, scale, at)?;
         Ok(Ok(id))
