@@ -1081,3 +1081,49 @@ fn undecodable_files_the_scene_names_are_inputs_an_output_may_not_overwrite() {
         );
     }
 }
+
+/// Parameter lists pbrt-v4 accepts load: every parameter it defines that the importer
+/// reads or approximates is consumed, however many of them are given, and a constant
+/// `float` stands where pbrt-v4 takes a float texture.
+#[test]
+fn every_parameter_pbrt_v4_defines_is_consumed() {
+    let dir = scratch("pbrt_all_parameters");
+    for body in [
+        "Shape \"sphere\" \"float radius\" 0.5 \"float zmin\" -0.5 \"float zmax\" 0.5\n",
+        "Shape \"sphere\" \"float zmin\" -0.5 \"float zmax\" 0.5 \"float phimax\" 180\n",
+        "Material \"diffuse\" \"float displacement\" 0.1\nShape \"sphere\"\n",
+        "Material \"conductor\" \"rgb reflectance\" [0.9 0.8 0.7] \"spectrum eta\" \"metal-Au-eta\" \
+         \"spectrum k\" \"metal-Au-k\" \"float roughness\" 0.1\nShape \"sphere\"\n",
+        "Material \"conductor\" \"float vroughness\" 0.2\nShape \"sphere\"\n",
+    ] {
+        let s = load_in(&dir, &format!("{CAM}WorldBegin\n{body}"));
+        assert!(s.is_ok(), "{body}: {}", s.err().map_or(String::new(), |e| e.to_string()));
+    }
+    let film = CAM.replace(
+        "\"integer yresolution\" 8",
+        "\"integer yresolution\" 8 \"float cropwindow\" [0 1 0 1] \"integer pixelbounds\" [0 8 0 8]",
+    );
+    let s = load_in(&dir, &format!("{film}WorldBegin\n{TRI}"));
+    assert!(
+        s.is_ok(),
+        "{}",
+        s.err().map_or(String::new(), |e| e.to_string())
+    );
+}
+
+/// A parameter given twice is refused as pbrt-v4 refuses it, in those words, at its line.
+#[test]
+fn a_parameter_given_twice_is_an_error_saying_so() {
+    let dir = scratch("pbrt_parameter_twice");
+    let e = load_err(
+        &dir,
+        &format!(
+            "{CAM}WorldBegin\nMaterial \"diffuse\" \"rgb reflectance\" [1 0 0]\n\
+             \"rgb reflectance\" [0 1 0]\n{TRI}"
+        ),
+    );
+    assert!(
+        e.contains("scene.pbrt:7") && e.contains("\"rgb reflectance\" given twice"),
+        "{e}"
+    );
+}

@@ -299,9 +299,11 @@ impl Importer {
                 ] {
                     ps.ignore(k);
                 }
-                if ps.get("cropwindow", &["float"]).is_some()
-                    || ps.get("pixelbounds", &["integer"]).is_some()
-                {
+                let crop = [
+                    ps.get("cropwindow", &["float"]).is_some(),
+                    ps.get("pixelbounds", &["integer"]).is_some(),
+                ];
+                if crop.contains(&true) {
                     self.approx(at, "film crop window ignored (whole image rendered)");
                 }
             }

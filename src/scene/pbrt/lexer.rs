@@ -430,6 +430,17 @@ impl Cursor {
             };
             let (ty, name) = (ty.to_string(), name.to_string());
             let quoted = excerpt(&format!("{ty} {name}"));
+            // pbrt-v4 refuses a parameter list that names a parameter twice.
+            if let Some(first) = list.iter().find(|p: &&Param| p.name == name) {
+                return Err(Error::input(
+                    &self.path,
+                    Some(line),
+                    format!(
+                        "parameter {quoted} given twice (first on line {})",
+                        first.line
+                    ),
+                ));
+            }
             let numeric = NUMERIC.contains(&ty.as_str());
             let path = self.path.clone();
             let bad = || {

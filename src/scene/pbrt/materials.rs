@@ -92,6 +92,9 @@ const PBRT_TEXTURES: &[&str] = &[
     "wrinkled",
 ];
 
+/// The parameter types a spectrum-or-texture value may have.
+const SPECTRUM_OR_TEXTURE: &[&str] = &["rgb", "color", "spectrum", "texture", "float", "blackbody"];
+
 /// Largest Phong exponent a smooth surface gets.
 const MAX_PHONG: f32 = 10_000.0;
 
@@ -204,12 +207,11 @@ impl Importer {
 
     fn roughness(&mut self, ps: &Params, at: &At) -> Result<f32> {
         let remap = ps.bool_or("remaproughness", true);
-        let r = match (
-            ps.get("roughness", &["float", "texture"]),
-            ps.get("uroughness", &["float", "texture"]),
-        ) {
-            (Some(_), _) | (None, None) => self.scalar(ps, "roughness", 0.0, at)?,
-            (None, Some(_)) => {
+        let given = |k| ps.get(k, &["float", "texture"]).is_some();
+        let (r, u, v) = (given("roughness"), given("uroughness"), given("vroughness"));
+        let r = match (r, u || v) {
+            (true, _) | (false, false) => self.scalar(ps, "roughness", 0.0, at)?,
+            (false, true) => {
                 let (u, v) = (
                     self.scalar(ps, "uroughness", 0.0, at)?,
                     self.scalar(ps, "vroughness", 0.0, at)?,
@@ -268,10 +270,11 @@ impl Importer {
                 let pre = if ty == "conductor" { "" } else { "conductor." };
                 let refl = format!("{pre}reflectance");
                 m.kd = Rgb::ZERO;
-                m.ks = if ps
-                    .get(&refl, &["rgb", "spectrum", "texture", "float", "blackbody"])
-                    .is_some()
-                {
+                m.ks = if ps.get(&refl, SPECTRUM_OR_TEXTURE).is_some() {
+                    // pbrt-v4 accepts `eta` and `k` beside `reflectance`, which wins.
+                    for k in ["eta", "k"] {
+                        ps.get(&format!("{pre}{k}"), SPECTRUM_OR_TEXTURE);
+                    }
                     match self.texturable(ps, &refl, Rgb::ONE, at)? {
                         Tex::Const(c) => c,
                         Tex::Image(_) => {
@@ -359,8 +362,13 @@ impl Importer {
                 }
             }
         }
-        for k in ["displacement", "normalmap"] {
-            if ps.get(k, &["texture", "string"]).is_some() {
+        // pbrt-v4: `displacement` is a float texture (a constant `float` too), `normalmap`
+        // a file name.
+        for (k, types) in [
+            ("displacement", &["texture", "float"][..]),
+            ("normalmap", &["string"][..]),
+        ] {
+            if ps.get(k, types).is_some() {
                 self.approx(at, format!("{k} ignored"));
             }
         }

@@ -361,10 +361,9 @@ impl Importer {
             }
             "sphere" => {
                 let r = ps.float_or("radius", 1.0);
-                if ps.float("zmin").is_some()
-                    || ps.float("zmax").is_some()
-                    || ps.float("phimax").is_some()
-                {
+                // Each looked up (a short-circuit would leave the others unused).
+                let partial = [ps.float("zmin"), ps.float("zmax"), ps.float("phimax")];
+                if partial.iter().any(Option::is_some) {
                     self.approx(at, "partial sphere rendered whole");
                 }
                 if !(r.is_finite() && r > 0.0) {
