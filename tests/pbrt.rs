@@ -1127,3 +1127,69 @@ fn a_parameter_given_twice_is_an_error_saying_so() {
         "{e}"
     );
 }
+
+/// What pbrt-v4 refuses is refused at its file and line: an unclosed `AttributeBegin`,
+/// a texture or object defined twice, `WorldEnd` (not a pbrt-v4 directive), undefined
+/// textures wherever they are named, a texture of the wrong namespace, a texture that
+/// names itself, and a non-square environment image.
+#[test]
+fn what_pbrt_v4_refuses_is_refused_at_its_line() {
+    let dir = scratch("pbrt_v4_refusals");
+    let mut f = manylight::film::Film::new(8, 4);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::ONE);
+    crate::common::write_raw_exr(&dir.join("wide.exr"), &f);
+    let g = "Texture \"g\" \"float\" \"constant\" \"float value\" 0.5\n";
+    let c = "Texture \"c\" \"spectrum\" \"constant\" \"rgb value\" [1 0 0]\n";
+    for (body, line, words) in [
+        (format!("AttributeBegin\n{TRI}"), 6, "missing AttributeEnd"),
+        (format!("{c}{c}"), 7, "Redefining texture \"c\""),
+        (
+            "ObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\n".to_string(),
+            8,
+            "redefining the object \"a\"",
+        ),
+        (
+            format!("{TRI}WorldEnd\n"),
+            7,
+            "unknown directive \"WorldEnd\"",
+        ),
+        (
+            format!("Material \"diffuse\" \"texture displacement\" \"nope\"\n{TRI}"),
+            6,
+            "texture \"nope\" was never defined",
+        ),
+        (
+            "Shape \"sphere\" \"texture alpha\" \"nope\"\n".to_string(),
+            6,
+            "texture \"nope\" was never defined",
+        ),
+        (
+            format!("{g}Material \"diffuse\" \"texture reflectance\" \"g\"\n"),
+            7,
+            "texture \"g\" is a float texture, where a spectrum texture is needed",
+        ),
+        (
+            format!("{c}Material \"conductor\" \"texture roughness\" \"c\"\n"),
+            7,
+            "texture \"c\" is a spectrum texture, where a float texture is needed",
+        ),
+        (
+            "Texture \"s\" \"spectrum\" \"scale\" \"texture tex\" \"s\"\n".to_string(),
+            6,
+            "texture \"s\" is not defined",
+        ),
+        (
+            "LightSource \"infinite\" \"string filename\" \"wide.exr\"\n".to_string(),
+            6,
+            "non-square",
+        ),
+    ] {
+        let e = load_err(&dir, &format!("{CAM}WorldBegin\n{body}"));
+        assert!(
+            e.contains(&format!("scene.pbrt:{line}")) && e.contains(words),
+            "{body}\n{e}"
+        );
+    }
+    let s = load_lenient(&dir, &format!("{CAM}WorldBegin\n{TRI}WorldEnd\n")).expect("lenient");
+    assert!(has_warning(&s, "WorldEnd"), "{:?}", s.warnings);
+}

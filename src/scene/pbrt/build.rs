@@ -429,25 +429,60 @@ impl Importer {
                     ps.ignore("illuminance");
                     ps.ignore("portal");
                     match self.load_image(&file, false, scale, at)? {
-                        Ok(id) if self.data.textures[id as usize].width == self.data.textures[id as usize].height => {
+                        Ok(id)
+                            if self.data.textures[id as usize].width
+                                == self.data.textures[id as usize].height =>
+                        {
                             let image = &self.data.textures[id as usize];
-                            let (w, h, texels) = super::envmap::resample(image, ctm, Rgb::splat(scale));
-                            if let Some(t) = texels.iter().find(|&&t| !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION)) {
-                                return Err(Error::input(&file, None, format!("environment texel times scale {t} {}", crate::limits::emission_rule(crate::limits::MAX_EMISSION))));
+                            let (w, h, texels) =
+                                super::envmap::resample(image, ctm, Rgb::splat(scale));
+                            if let Some(t) = texels.iter().find(|&&t| {
+                                !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION)
+                            }) {
+                                return Err(Error::input(
+                                    &file,
+                                    None,
+                                    format!(
+                                        "environment texel times scale {t} {}",
+                                        crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                                    ),
+                                ));
                             }
                             let env = Environment::new(w, h, texels, 0.0, DEFAULT_ENV_VPLS);
                             if !env.integral().is_finite() {
-                                return Err(Error::input(&at.0, Some(at.1), "infinite light: too bright (overflows)"));
+                                return Err(Error::input(
+                                    &at.0,
+                                    Some(at.1),
+                                    "infinite light: too bright (overflows)",
+                                ));
                             }
                             self.lights.environment = Some(env);
                             self.report_unused(ps, at, "LightSource \"infinite\"")?;
                             return Ok(());
                         }
-                        Ok(_) => self.warn(at, at.1, format!("infinite light: '{}' is not square (pbrt-v4's equal-area map): constant L used", file.display())),
-                        Err(e) if self.strict => {
-                            return Err(Error::input(&at.0, Some(at.1), format!("infinite light: {e} (--strict)")))
+                        Ok(id) => {
+                            let t = &self.data.textures[id as usize];
+                            return Err(Error::input(
+                                &at.0,
+                                Some(at.1),
+                                format!(
+                                    "infinite light: image '{}' is {}x{}, non-square (pbrt-v4 needs its equal-area square map)",
+                                    file.display(),
+                                    t.width,
+                                    t.height
+                                ),
+                            ));
                         }
-                        Err(e) => self.warn(at, at.1, format!("infinite light: {e}: constant L used")),
+                        Err(e) if self.strict => {
+                            return Err(Error::input(
+                                &at.0,
+                                Some(at.1),
+                                format!("infinite light: {e} (--strict)"),
+                            ))
+                        }
+                        Err(e) => {
+                            self.warn(at, at.1, format!("infinite light: {e}: constant L used"))
+                        }
                     }
                 }
                 if let Some(il) = ps.float("illuminance").filter(|&v| v > 0.0) {

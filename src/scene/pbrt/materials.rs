@@ -34,6 +34,30 @@ pub enum Tex {
     Image(u32),
 }
 
+/// The namespace of a pbrt-v4 texture: a float texture cannot stand where a spectrum
+/// texture is expected, nor the reverse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TexKind {
+    Float,
+    Spectrum,
+}
+
+impl TexKind {
+    fn word(self) -> &'static str {
+        match self {
+            TexKind::Float => "float",
+            TexKind::Spectrum => "spectrum",
+        }
+    }
+
+    fn other(self) -> TexKind {
+        match self {
+            TexKind::Float => TexKind::Spectrum,
+            TexKind::Spectrum => TexKind::Float,
+        }
+    }
+}
+
 /// The Lambert and Phong albedos `(kd, ks)` that stand in for a Lambertian substrate of
 /// albedo `d` under a dielectric coat of index `eta` (pbrt-v4's `coateddiffuse` without
 /// absorption in the layer; Mitsuba 3's `plastic` and `roughplastic`), matched under
@@ -170,30 +194,95 @@ impl Importer {
         }
     }
 
-    /// A texturable parameter: a `texture` reference, or a spectrum/float value.
-    fn texturable(&mut self, ps: &Params, name: &str, default: Rgb, at: &At) -> Result<Tex> {
+    /// The texture `n` of `kind` that the parameter `param` at `at` (its line) names, if
+    /// it is defined. One of the other kind is an error naming it; inside a `Texture`
+    /// statement an undefined one is an error (pbrt-v4 creates textures in order, so a
+    /// texture cannot name itself or a later one); elsewhere it is resolved when the
+    /// parse ends ([`Importer::check_textures`]).
+    pub(crate) fn texture_ref(
+        &mut self,
+        n: &str,
+        kind: TexKind,
+        param: &str,
+        at: &At,
+    ) -> Result<Option<Tex>> {
+        let key = (kind, n.to_string());
+        if let Some(t) = self
+            .typed_textures
+            .get(&key)
+            .or_else(|| self.textures.get(n))
+        {
+            return Ok(Some(*t));
+        }
+        if self
+            .typed_textures
+            .contains_key(&(kind.other(), n.to_string()))
+        {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!(
+                    "{param}: texture {} is a {} texture, where a {} texture is needed",
+                    excerpt(n),
+                    kind.other().word(),
+                    kind.word()
+                ),
+            ));
+        }
+        if self.defining_texture {
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!(
+                    "{param}: {} texture {} is not defined (a texture can name only textures defined before it)",
+                    kind.word(),
+                    excerpt(n)
+                ),
+            ));
+        }
+        self.undefined_textures
+            .push((n.to_string(), kind, at.clone(), param.to_string()));
+        Ok(None)
+    }
+
+    /// A texturable parameter: a `texture` reference of `kind`, or a spectrum/float value.
+    fn texturable(
+        &mut self,
+        ps: &Params,
+        name: &str,
+        default: Rgb,
+        kind: TexKind,
+        at: &At,
+    ) -> Result<Tex> {
         if let Some(p) = ps.get(name, &["texture"]) {
             let Value::Strs(v) = &p.value else {
                 return Ok(Tex::Const(default));
             };
             let n = v.first().map_or("", String::as_str);
-            if let Some(t) = self.textures.get(n) {
-                return Ok(*t);
-            }
-            // pbrt-v4 finds textures by name once the whole scene is read: one that is
-            // defined further on is approximated here, one that never is will be an
-            // error when the parse ends ([`Importer::check_textures`]).
-            self.undefined_textures
-                .push((n.to_string(), (at.0.clone(), p.line), name.to_string()));
-            return Ok(Tex::Const(default));
+            // One defined further on is approximated by the default here.
+            let t = self.texture_ref(n, kind, name, &(at.0.clone(), p.line))?;
+            return Ok(t.unwrap_or(Tex::Const(default)));
         }
         Ok(Tex::Const(self.spectrum_or(ps, name, default, at)?))
+    }
+
+    /// Whether the float-texture parameter `name` (a constant `float` or a `texture`) is
+    /// given; a texture it names must be defined as any other.
+    pub(crate) fn float_texture_given(&mut self, ps: &Params, name: &str, at: &At) -> Result<bool> {
+        let Some(p) = ps.get(name, &["float", "texture"]) else {
+            return Ok(false);
+        };
+        if let (Value::Strs(v), "texture") = (&p.value, p.ty.as_str()) {
+            let n = v.first().map_or("", String::as_str);
+            self.texture_ref(n, TexKind::Float, name, &(at.0.clone(), p.line))?;
+        }
+        Ok(true)
     }
 
     /// A float parameter that may be a texture; an image texture counts as its mean.
     fn scalar(&mut self, ps: &Params, name: &str, default: f64, at: &At) -> Result<f64> {
         Ok(
-            match self.texturable(ps, name, Rgb::splat(default as f32), at)? {
+            match self.texturable(ps, name, Rgb::splat(default as f32), TexKind::Float, at)? {
                 Tex::Const(c) => f64::from(c.x),
                 Tex::Image(id) => {
                     let t = &self.data.textures[id as usize];
@@ -275,7 +364,7 @@ impl Importer {
                     for k in ["eta", "k"] {
                         ps.get(&format!("{pre}{k}"), SPECTRUM_OR_TEXTURE);
                     }
-                    match self.texturable(ps, &refl, Rgb::ONE, at)? {
+                    match self.texturable(ps, &refl, Rgb::ONE, TexKind::Spectrum, at)? {
                         Tex::Const(c) => c,
                         Tex::Image(_) => {
                             self.approx(at, "conductor reflectance texture dropped");
@@ -364,13 +453,11 @@ impl Importer {
         }
         // pbrt-v4: `displacement` is a float texture (a constant `float` too), `normalmap`
         // a file name.
-        for (k, types) in [
-            ("displacement", &["texture", "float"][..]),
-            ("normalmap", &["string"][..]),
-        ] {
-            if ps.get(k, types).is_some() {
-                self.approx(at, format!("{k} ignored"));
-            }
+        if self.float_texture_given(ps, "displacement", at)? {
+            self.approx(at, "displacement ignored");
+        }
+        if ps.get("normalmap", &["string"]).is_some() {
+            self.approx(at, "normalmap ignored");
         }
         self.report_unused(ps, at, &format!("material {}", excerpt(ty)))?;
         if !(m.kd.is_finite()
@@ -397,7 +484,13 @@ impl Importer {
     }
 
     fn set_kd(&mut self, m: &mut Material, ps: &Params, default: f32, at: &At) -> Result<()> {
-        match self.texturable(ps, "reflectance", Rgb::splat(default), at)? {
+        match self.texturable(
+            ps,
+            "reflectance",
+            Rgb::splat(default),
+            TexKind::Spectrum,
+            at,
+        )? {
             Tex::Const(c) => m.kd = c.clamp(Rgb::ZERO, Rgb::ONE),
             Tex::Image(id) => m.kd_texture = Some(self.reflectance_texture(id)),
         }
@@ -408,12 +501,23 @@ impl Importer {
     /// defined is an error, like an undefined named material; one defined after its use
     /// is a warning (the material took its constant default).
     pub(crate) fn check_textures(&mut self) -> Result<()> {
-        for (n, at, param) in std::mem::take(&mut self.undefined_textures) {
-            if !self.textures.contains_key(&n) {
+        for (n, kind, at, param) in std::mem::take(&mut self.undefined_textures) {
+            if !self.typed_textures.contains_key(&(kind, n.clone()))
+                && !self.textures.contains_key(&n)
+            {
+                let other = if self.typed_textures.contains_key(&(kind.other(), n.clone())) {
+                    format!(
+                        " as a {} texture (it is a {} texture)",
+                        kind.word(),
+                        kind.other().word()
+                    )
+                } else {
+                    String::new()
+                };
                 return Err(Error::input(
                     &at.0,
                     Some(at.1),
-                    format!("{param}: texture {} was never defined", excerpt(&n)),
+                    format!("{param}: texture {} was never defined{other}", excerpt(&n)),
                 ));
             }
             self.approx(
@@ -428,7 +532,26 @@ impl Importer {
     }
 
     /// `Texture "name" "spectrum"|"float" "class" params`.
-    pub(crate) fn texture(&mut self, name: &str, class: &str, ps: &Params, at: &At) -> Result<()> {
+    pub(crate) fn texture(
+        &mut self,
+        name: &str,
+        kind: TexKind,
+        class: &str,
+        ps: &Params,
+        at: &At,
+    ) -> Result<()> {
+        if self.typed_textures.contains_key(&(kind, name.to_string())) {
+            // pbrt-v4: "Redefining texture".
+            return Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!(
+                    "Redefining texture {} ({} textures are defined once in pbrt-v4)",
+                    excerpt(name),
+                    kind.word()
+                ),
+            ));
+        }
         let tex = match class {
             "imagemap" => {
                 let file = ps.string("filename").unwrap_or("");
@@ -491,8 +614,8 @@ impl Importer {
             }
             "constant" => Tex::Const(self.spectrum_or(ps, "value", Rgb::ONE, at)?),
             "scale" => {
-                let t = self.texturable(ps, "tex", Rgb::ONE, at)?;
-                let s = self.texturable(ps, "scale", Rgb::ONE, at)?;
+                let t = self.texturable(ps, "tex", Rgb::ONE, kind, at)?;
+                let s = self.texturable(ps, "scale", Rgb::ONE, TexKind::Float, at)?;
                 match (t, s) {
                     (Tex::Const(a), Tex::Const(b)) => Tex::Const(a * b),
                     (Tex::Image(id), Tex::Const(c)) | (Tex::Const(c), Tex::Image(id)) => {
@@ -517,7 +640,7 @@ impl Importer {
             }
         };
         self.report_unused(ps, at, &format!("texture {}", excerpt(class)))?;
-        self.textures.insert(name.to_string(), tex);
+        self.typed_textures.insert((kind, name.to_string()), tex);
         Ok(())
     }
 

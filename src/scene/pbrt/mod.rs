@@ -30,7 +30,7 @@ use crate::scene::ply::PlyMesh;
 use crate::scene::{Material, Overrides, Scene};
 use glam::{DMat4, DVec3};
 use lexer::{excerpt, Cursor, Params, Tok};
-use materials::Tex;
+use materials::{Tex, TexKind};
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -160,11 +160,18 @@ pub(crate) struct Importer {
     unknown_directives: HashMap<PathBuf, usize>,
     /// Textures named by a parameter before any `Texture` defined them: the name, where,
     /// and the parameter ([`Importer::check_textures`]).
-    undefined_textures: Vec<(String, At, String)>,
+    undefined_textures: Vec<(String, TexKind, At, String)>,
     pub(crate) data: MeshData,
     pub(crate) warnings: Vec<String>,
     pub(crate) approximations: BTreeSet<String>,
+    /// Textures without a pbrt type (the Mitsuba importer's), usable as either kind.
     pub(crate) textures: HashMap<String, Tex>,
+    /// The `Texture` statements' textures: pbrt-v4 keeps float and spectrum textures in
+    /// separate namespaces.
+    typed_textures: HashMap<(TexKind, String), Tex>,
+    /// A `Texture` statement is being read: the textures it names must be defined
+    /// already (pbrt-v4 creates textures in the order of their statements).
+    defining_texture: bool,
     named_materials: HashMap<String, Option<u32>>,
     /// Named materials used before their `MakeNamedMaterial` (pbrt-v4 looks names up once
     /// the whole scene is read): the material slot the shapes took, and the first use.
@@ -177,6 +184,8 @@ pub(crate) struct Importer {
     object: Option<(String, Vec<Shape>)>,
     pub(crate) shapes: Vec<Shape>,
     stack: Vec<State>,
+    /// The statement that pushed each entry of `stack`.
+    stack_at: Vec<(String, At)>,
     pub(crate) state: State,
     in_world: bool,
     pub(crate) options: build::Options,
@@ -301,6 +310,8 @@ impl Importer {
             warnings: Vec::new(),
             approximations: BTreeSet::new(),
             textures: HashMap::new(),
+            typed_textures: HashMap::new(),
+            defining_texture: false,
             named_materials: HashMap::new(),
             pending_materials: HashMap::new(),
             interface_slots: Vec::new(),
@@ -309,6 +320,7 @@ impl Importer {
             object: None,
             shapes: Vec::new(),
             stack: Vec::new(),
+            stack_at: Vec::new(),
             state: State {
                 ctm: DMat4::IDENTITY,
                 reverse: false,
@@ -438,11 +450,13 @@ impl Importer {
                     return Err(c.error("AttributeBegin nested too deeply"));
                 }
                 self.stack.push(self.state.clone());
+                self.stack_at.push((name.to_string(), at.clone()));
             }
             "AttributeEnd" | "TransformEnd" => {
                 let Some(s) = self.stack.pop() else {
                     return Err(c.error(format!("{name} without a matching begin")));
                 };
+                self.stack_at.pop();
                 if name == "TransformEnd" {
                     self.state.ctm = s.ctm;
                 } else {
@@ -466,14 +480,22 @@ impl Importer {
                     .insert("world".into(), self.options.mirror);
                 self.state.ctm = self.options.mirror;
                 self.stack.clear();
+                self.stack_at.clear();
             }
-            "WorldEnd" => {}
             "ObjectBegin" => {
                 let n = c.string("an object name")?;
                 if self.object.is_some() {
                     return Err(c.error("ObjectBegin inside another object"));
                 }
+                if self.objects.contains_key(&n) {
+                    // pbrt-v4: "Redefining instance".
+                    return Err(c.error(format!(
+                        "ObjectBegin: redefining the object {} (pbrt-v4 refuses this)",
+                        excerpt(&n)
+                    )));
+                }
                 self.stack.push(self.state.clone());
+                self.stack_at.push((name.to_string(), at.clone()));
                 self.object = Some((n, Vec::new()));
             }
             "ObjectEnd" => {
@@ -483,6 +505,7 @@ impl Importer {
                 self.objects.insert(n, shapes);
                 if let Some(s) = self.stack.pop() {
                     self.state = s;
+                    self.stack_at.pop();
                 }
             }
             "ObjectInstance" => {
@@ -628,9 +651,17 @@ impl Importer {
                 let n = c.string("a texture name")?;
                 let ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
                 self.known_type(&at, "texture value", &ty, &["spectrum", "float"])?;
+                let kind = if ty == "float" {
+                    TexKind::Float
+                } else {
+                    TexKind::Spectrum
+                };
                 let class = c.string("a texture class")?;
                 let ps = self.params(c)?;
-                self.texture(&n, &class, &ps, &at)?;
+                self.defining_texture = true;
+                let made = self.texture(&n, kind, &class, &ps, &at);
+                self.defining_texture = false;
+                made?;
             }
             "AreaLightSource" => {
                 let ty = c.string("an area light type")?;
@@ -741,6 +772,14 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
     }
     if imp.object.is_some() {
         return Err(Error::input(path, None, "ObjectBegin without ObjectEnd"));
+    }
+    if let Some((name, at)) = imp.stack_at.last() {
+        let end = name.replace("Begin", "End");
+        return Err(Error::input(
+            &at.0,
+            Some(at.1),
+            format!("{name} without {end} (missing {end} at the end of the scene)"),
+        ));
     }
     imp.finish(path, ov)
 }

@@ -351,10 +351,11 @@ impl Importer {
                         format!("plymesh: mesh file '{}': {r}", path.display()),
                     ));
                 }
-                for k in ["displacement", "edgelength"] {
-                    if ps.get(k, &["texture", "float", "string"]).is_some() {
-                        self.approx(at, format!("plymesh {k} ignored"));
-                    }
+                if self.float_texture_given(ps, "displacement", at)? {
+                    self.approx(at, "plymesh displacement ignored");
+                }
+                if ps.get("edgelength", &["float"]).is_some() {
+                    self.approx(at, "plymesh edgelength ignored");
                 }
                 by_normals = true;
                 Geometry::Ply(path)
@@ -411,10 +412,11 @@ impl Importer {
                 return Ok(());
             }
         };
-        for k in ["alpha", "emissionfilename"] {
-            if ps.get(k, &["float", "texture", "string"]).is_some() {
-                self.approx(at, format!("shape {k} ignored"));
-            }
+        if self.float_texture_given(ps, "alpha", at)? {
+            self.approx(at, "shape alpha ignored");
+        }
+        if ps.get("emissionfilename", &["string"]).is_some() {
+            self.approx(at, "shape emissionfilename ignored");
         }
         self.report_unused(ps, at, &format!("shape {}", excerpt(ty)))?;
         let Some(material) = self.state.material else {
