@@ -642,3 +642,44 @@ fn pbrt_text_and_tokens_are_checked_before_they_are_read() {
         String::from_utf8_lossy(&res.stderr)
     );
 }
+
+/// Shapes are checked against memory as they are added, before what they take is
+/// allocated: 20 000 spheres (one shared tessellation, 8 GiB of triangles once placed)
+/// and 3 000 000 instances of an object are refused under a 200 MB budget at the
+/// statement that exceeds it, within an address space of 1 GB and 500 MB (the process
+/// would abort on allocation if the shapes were allocated first).
+#[test]
+fn pbrt_shapes_and_instances_are_checked_before_they_are_allocated() {
+    let dir = scratch("limits_pbrt_shapes");
+    let head = "LookAt 0 0 10  0 0 0  0 1 0\nCamera \"perspective\"\nWorldBegin\n";
+    let spheres = format!(
+        "{head}{}",
+        "Shape \"sphere\" \"float radius\" 0.5\n".repeat(20_000)
+    );
+    let instances = format!(
+        "{head}ObjectBegin \"a\"\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \
+         \"integer indices\" [0 1 2]\nObjectEnd\n{}",
+        "ObjectInstance \"a\"\n".repeat(3_000_000)
+    );
+    for (name, text, kib) in [
+        ("spheres.pbrt", spheres, 1_000_000),
+        ("instances.pbrt", instances, 500_000),
+    ] {
+        let scene = dir.join(name);
+        std::fs::write(&scene, text).expect("write");
+        let res = run_bounded(
+            Command::new("sh")
+                .arg("-c")
+                .arg(format!("ulimit -v {kib} && exec \"$0\" info \"$1\""))
+                .arg(env!("CARGO_BIN_EXE_manylight"))
+                .arg(&scene)
+                .env("MANYLIGHT_MEMORY_LIMIT", "200000000"),
+            30,
+        );
+        refused(
+            name,
+            &res,
+            &[name, "shapes and the geometry they will place"],
+        );
+    }
+}

@@ -415,7 +415,24 @@ fn spheres_disks_and_bilinear_patches_become_triangles() {
             _ => {
                 sphere += 1;
                 assert!([a, b, c].iter().all(|p| (p.length() - 2.0).abs() < 1e-4));
+                // The radius is in the transform of a shared unit sphere: the winding and
+                // the shading normals still face outward, and the normals are unit.
+                let n = (b - a).cross(c - a);
+                if n.length() > 1e-6 {
+                    assert!(n.dot(a + b + c) > 0.0, "triangle {t} faces inward");
+                }
+                let ns = s.shading[t as usize].normals.expect("sphere normals");
+                for (p, n) in [a, b, c].iter().zip(ns) {
+                    assert!(
+                        (n.length() - 1.0).abs() < 1e-4 && close(n, *p / 2.0),
+                        "{n} at {p}"
+                    );
+                }
             }
+        }
+        if (a.z - 5.0).abs() < 1e-6 {
+            assert!((b - a).cross(c - a).z > 0.0, "disk faces +z");
+            assert!([a, b, c].iter().all(|p| p.truncate().length() < 1.0 + 1e-5));
         }
     }
     assert_eq!(patch, 2);

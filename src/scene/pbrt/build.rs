@@ -580,7 +580,12 @@ impl Importer {
         // The inline meshes are held until every shape is placed.
         let mut peak = self.data.memory.clone();
         peak.add("inline meshes", self.held);
-        peak.reserve("instanced geometry", 0, triangles.saturating_mul(100), path)?;
+        peak.reserve(
+            "instanced geometry",
+            0,
+            triangles.saturating_mul(super::PLACED_TRIANGLE_BYTES),
+            path,
+        )?;
         let mut emissive: HashMap<(u32, [u32; 3], bool), u32> = HashMap::new();
         for s in &shapes {
             let mesh = match &s.geometry {

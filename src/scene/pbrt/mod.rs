@@ -132,6 +132,10 @@ pub(crate) enum Geometry {
     Ply(PathBuf),
 }
 
+/// Bytes a placed triangle takes with its vertices and the acceleration structure (the
+/// estimate that instanced geometry is checked against before it is placed).
+pub(crate) const PLACED_TRIANGLE_BYTES: u64 = 100;
+
 /// One shape with the state it was declared in.
 #[derive(Clone)]
 pub(crate) struct Shape {
@@ -184,6 +188,10 @@ pub(crate) struct Importer {
     object: Option<(String, Vec<Shape>)>,
     pub(crate) shapes: Vec<Shape>,
     stack: Vec<State>,
+    /// What the shapes added so far cost ([`Shape::cost`]).
+    shape_cost: u64,
+    /// The cost of each object's shapes, which each `ObjectInstance` adds again.
+    object_costs: HashMap<String, u64>,
     /// The statement that pushed each entry of `stack`.
     stack_at: Vec<(String, At)>,
     pub(crate) state: State,
@@ -193,7 +201,35 @@ pub(crate) struct Importer {
     media: HashMap<String, media::MediumDef>,
 }
 
+impl Shape {
+    /// Bytes this shape takes while the scene is parsed and, for a mesh known by then,
+    /// once its triangles are placed.
+    pub(crate) fn cost(&self) -> u64 {
+        let triangles = match &self.geometry {
+            Geometry::Mesh(m) => m.triangles.len() as u64,
+            Geometry::Ply(_) => 0,
+        };
+        let own = std::mem::size_of::<Shape>() + self.at.0.as_os_str().len();
+        triangles
+            .saturating_mul(PLACED_TRIANGLE_BYTES)
+            .saturating_add(own as u64)
+    }
+}
+
 impl Importer {
+    /// Adds `bytes` to the cost of the scene's shapes ([`Shape::cost`]) and checks that
+    /// it fits in memory with what the parse holds, before the shapes are added: a refusal
+    /// names the statement at `at`.
+    pub(crate) fn reserve_shapes(&mut self, bytes: u64, at: &At) -> Result<()> {
+        self.shape_cost = self.shape_cost.saturating_add(bytes);
+        let cost = self.shape_cost;
+        self.reserve_parse("shapes and the geometry they will place", cost, &at.0)
+            .map_err(|e| match e {
+                Error::Input { message, .. } => Error::input(&at.0, Some(at.1), message),
+                other => other,
+            })
+    }
+
     /// Once every file is read: a named material used but never made is an error at its
     /// first use; shapes of one made `interface` after their use are dropped.
     pub(crate) fn check_materials(&mut self) -> Result<()> {
@@ -320,6 +356,8 @@ impl Importer {
             object: None,
             shapes: Vec::new(),
             stack: Vec::new(),
+            shape_cost: 0,
+            object_costs: HashMap::new(),
             stack_at: Vec::new(),
             state: State {
                 ctm: DMat4::IDENTITY,
@@ -502,6 +540,8 @@ impl Importer {
                 let Some((n, shapes)) = self.object.take() else {
                     return Err(c.error("ObjectEnd without ObjectBegin"));
                 };
+                let cost = shapes.iter().fold(0u64, |a, s| a.saturating_add(s.cost()));
+                self.object_costs.insert(n.clone(), cost);
                 self.objects.insert(n, shapes);
                 if let Some(s) = self.stack.pop() {
                     self.state = s;
@@ -525,6 +565,11 @@ impl Importer {
                 if self.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
                     return Err(c.error(format!("more than {MAX_SHAPES} shapes after instancing")));
                 }
+                let cost = self.object_costs.get(&n).copied().unwrap_or(0);
+                self.reserve_shapes(cost, &at)?;
+                let Some(shapes) = self.objects.get(&n) else {
+                    return Ok(None);
+                };
                 let ctm = self.state.ctm;
                 let placed: Vec<Shape> = shapes
                     .iter()

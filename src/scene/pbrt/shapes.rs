@@ -153,6 +153,20 @@ pub fn sphere(radius: f64) -> PlyMesh {
     m
 }
 
+/// The unit sphere ([`sphere`] of radius 1), tessellated once and shared by every
+/// `sphere` shape, whose radius is put into its transform: a uniform scale keeps the
+/// winding and, normalised, the normals.
+pub fn unit_sphere() -> Arc<PlyMesh> {
+    static UNIT: std::sync::OnceLock<Arc<PlyMesh>> = std::sync::OnceLock::new();
+    UNIT.get_or_init(|| Arc::new(sphere(1.0))).clone()
+}
+
+/// The unit disk ([`disk`] at height 0, radius 1, no hole), shared like [`unit_sphere`].
+pub fn unit_disk() -> Arc<PlyMesh> {
+    static UNIT: std::sync::OnceLock<Arc<PlyMesh>> = std::sync::OnceLock::new();
+    UNIT.get_or_init(|| Arc::new(disk(0.0, 1.0, 0.0))).clone()
+}
+
 /// A `disk` at `z = height` facing `+z`, between `inner` and `radius`.
 pub fn disk(height: f64, radius: f64, inner: f64) -> PlyMesh {
     let mut m = PlyMesh::default();
@@ -315,6 +329,7 @@ impl Importer {
     /// and area light.
     pub(super) fn shape(&mut self, ty: &str, ps: &Params, at: &At) -> Result<()> {
         let mut by_normals = false;
+        let mut shape_ctm = self.state.ctm;
         let geometry = match ty {
             "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
                 if ty == "loopsubdiv" {
@@ -374,7 +389,8 @@ impl Importer {
                         "sphere: radius must be finite and > 0",
                     ));
                 }
-                Geometry::Mesh(Arc::new(sphere(r)))
+                shape_ctm = shape_ctm * DMat4::from_scale(DVec3::splat(r));
+                Geometry::Mesh(unit_sphere())
             }
             "disk" => {
                 let (h, r, ri) = (
@@ -397,7 +413,14 @@ impl Importer {
                         "disk: need 0 <= innerradius < radius, all finite",
                     ));
                 }
-                Geometry::Mesh(Arc::new(disk(h, r, ri)))
+                if ri == 0.0 {
+                    shape_ctm = shape_ctm
+                        * DMat4::from_translation(DVec3::new(0.0, 0.0, h))
+                        * DMat4::from_scale(DVec3::splat(r));
+                    Geometry::Mesh(unit_disk())
+                } else {
+                    Geometry::Mesh(Arc::new(disk(h, r, ri)))
+                }
             }
             other => {
                 self.known_type(at, "shape", other, PBRT_SHAPES)?;
@@ -425,7 +448,7 @@ impl Importer {
         };
         let shape = Shape {
             geometry,
-            ctm: self.state.ctm,
+            ctm: shape_ctm,
             reverse: self.state.reverse,
             by_normals,
             material,
@@ -445,6 +468,7 @@ impl Importer {
                         format!("more than {MAX_SHAPES} shapes"),
                     ));
                 }
+                self.reserve_shapes(shape.cost(), at)?;
                 self.shapes.push(shape)
             }
         }
