@@ -1210,3 +1210,54 @@ fn what_pbrt_v4_refuses_is_refused_at_its_line() {
     let s = load_lenient(&dir, &format!("{CAM}WorldBegin\n{TRI}WorldEnd\n")).expect("lenient");
     assert!(has_warning(&s, "WorldEnd"), "{:?}", s.warnings);
 }
+
+/// The texel bounds hold for a texture's final texels, after `invert` and after the
+/// `scale` class: each is refused at the statement, naming the image.
+#[test]
+fn texel_bounds_hold_after_invert_and_scale() {
+    let dir = scratch("pbrt_final_texels");
+    let mut f = manylight::film::Film::new(2, 2);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::splat(5.0));
+    crate::common::write_raw_exr(&dir.join("five.exr"), &f);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::splat(1e11));
+    crate::common::write_raw_exr(&dir.join("big.exr"), &f);
+    let image = |name: &str, file: &str, extra: &str| {
+        format!(
+            "Texture \"{name}\" \"spectrum\" \"imagemap\" \"string filename\" \"{file}\"{extra}\n"
+        )
+    };
+    let scale = |by: &str| {
+        format!("Texture \"s\" \"spectrum\" \"scale\" \"texture tex\" \"i\" \"float scale\" {by}\n")
+    };
+    for (body, line, file, how) in [
+        (
+            image("i", "five.exr", " \"bool invert\" true"),
+            6,
+            "five.exr",
+            "after invert",
+        ),
+        (
+            format!("{}{}", image("i", "five.exr", ""), scale("-1")),
+            7,
+            "five.exr",
+            "after scale",
+        ),
+        (
+            format!("{}{}", image("i", "big.exr", ""), scale("1e3")),
+            7,
+            "big.exr",
+            "after scale",
+        ),
+    ] {
+        let e = load_err(
+            &dir,
+            &format!(
+                "{CAM}WorldBegin\n{body}Material \"diffuse\" \"texture reflectance\" \"i\"\n{TRI}"
+            ),
+        );
+        assert!(
+            e.contains(&format!("scene.pbrt:{line}")) && e.contains(file) && e.contains(how),
+            "{body}\n{e}"
+        );
+    }
+}

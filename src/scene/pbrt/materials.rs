@@ -586,15 +586,27 @@ impl Importer {
                     }
                 }
                 match self.load_image(&path, linear, scale, at)? {
-                    Ok(id) if scale == 1.0 && !invert => Tex::Image(id),
-                    Ok(id) => self.map_texture(id, |c| {
-                        let c = c * scale;
-                        if invert {
-                            (Rgb::ONE - c).max(Rgb::ZERO)
+                    Ok(id) if scale == 1.0 && !invert => {
+                        self.image_paths.insert(id, path.clone());
+                        Tex::Image(id)
+                    }
+                    Ok(id) => {
+                        let t = self.map_texture(id, |c| {
+                            let c = c * scale;
+                            if invert {
+                                Rgb::ONE - c
+                            } else {
+                                c
+                            }
+                        });
+                        let how = if invert {
+                            "after invert"
                         } else {
-                            c
-                        }
-                    }),
+                            "after scale"
+                        };
+                        self.final_texels_bounded(t, name, &path, how, at)?;
+                        t
+                    }
                     Err(e) if self.strict => {
                         return Err(Error::input(
                             &at.0,
@@ -616,7 +628,11 @@ impl Importer {
             "scale" => {
                 let t = self.texturable(ps, "tex", Rgb::ONE, kind, at)?;
                 let s = self.texturable(ps, "scale", Rgb::ONE, TexKind::Float, at)?;
-                match (t, s) {
+                let source = match (t, s) {
+                    (Tex::Image(id), _) | (_, Tex::Image(id)) => self.image_paths.get(&id).cloned(),
+                    _ => None,
+                };
+                let scaled = match (t, s) {
                     (Tex::Const(a), Tex::Const(b)) => Tex::Const(a * b),
                     (Tex::Image(id), Tex::Const(c)) | (Tex::Const(c), Tex::Image(id)) => {
                         self.map_texture(id, |t| t * c)
@@ -625,7 +641,10 @@ impl Importer {
                         self.approx(at, "scale of two image textures: second dropped");
                         Tex::Image(a)
                     }
-                }
+                };
+                let path = source.unwrap_or_else(|| at.0.clone());
+                self.final_texels_bounded(scaled, name, &path, "after scale", at)?;
+                scaled
             }
             other => {
                 self.known_type(at, "texture", other, PBRT_TEXTURES)?;
@@ -642,6 +661,41 @@ impl Importer {
         self.report_unused(ps, at, &format!("texture {}", excerpt(class)))?;
         self.typed_textures.insert((kind, name.to_string()), tex);
         Ok(())
+    }
+
+    /// Refuses the texture `name` made at `at` whose final texels (or value), `how` they
+    /// came to be (after `invert`, after `scale`), are out of the bounds of
+    /// [`super::images::texels_bounded`]; `path` is the image they come from. Its image is
+    /// recorded as coming from `path`.
+    fn final_texels_bounded(
+        &mut self,
+        t: Tex,
+        name: &str,
+        path: &Path,
+        how: &str,
+        at: &At,
+    ) -> Result<()> {
+        use crate::limits::{emission_ok, emission_rule, MAX_TEXEL};
+        let prefix = format!("texture {} ({how})", excerpt(name));
+        match t {
+            Tex::Image(id) => {
+                self.image_paths.insert(id, path.to_path_buf());
+                super::images::texels_bounded(&self.data.textures[id as usize], path, 1.0, at)
+                    .map_err(|e| match e {
+                        Error::Input { location, message } => Error::Input {
+                            location,
+                            message: format!("{prefix}: {message}"),
+                        },
+                        other => other,
+                    })
+            }
+            Tex::Const(c) if !emission_ok(c, MAX_TEXEL) => Err(Error::input(
+                &at.0,
+                Some(at.1),
+                format!("{prefix}: the value {c} {}", emission_rule(MAX_TEXEL)),
+            )),
+            Tex::Const(_) => Ok(()),
+        }
     }
 
     pub(crate) fn map_texture(&mut self, id: u32, f: impl Fn(Rgb) -> Rgb) -> Tex {

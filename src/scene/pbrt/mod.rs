@@ -176,6 +176,8 @@ pub(crate) struct Importer {
     /// A `Texture` statement is being read: the textures it names must be defined
     /// already (pbrt-v4 creates textures in the order of their statements).
     defining_texture: bool,
+    /// The image file each image texture of a `Texture` statement comes from.
+    image_paths: HashMap<u32, PathBuf>,
     named_materials: HashMap<String, Option<u32>>,
     /// Named materials used before their `MakeNamedMaterial` (pbrt-v4 looks names up once
     /// the whole scene is read): the material slot the shapes took, and the first use.
@@ -348,6 +350,7 @@ impl Importer {
             textures: HashMap::new(),
             typed_textures: HashMap::new(),
             defining_texture: false,
+            image_paths: HashMap::new(),
             named_materials: HashMap::new(),
             pending_materials: HashMap::new(),
             interface_slots: Vec::new(),
