@@ -389,7 +389,7 @@ impl Importer {
                         "sphere: radius must be finite and > 0",
                     ));
                 }
-                shape_ctm = shape_ctm * DMat4::from_scale(DVec3::splat(r));
+                shape_ctm *= DMat4::from_scale(DVec3::splat(r));
                 Geometry::Mesh(unit_sphere())
             }
             "disk" => {
