@@ -415,7 +415,24 @@ fn spheres_disks_and_bilinear_patches_become_triangles() {
             _ => {
                 sphere += 1;
                 assert!([a, b, c].iter().all(|p| (p.length() - 2.0).abs() < 1e-4));
+                // The radius is in the transform of a shared unit sphere: the winding and
+                // the shading normals still face outward, and the normals are unit.
+                let n = (b - a).cross(c - a);
+                if n.length() > 1e-6 {
+                    assert!(n.dot(a + b + c) > 0.0, "triangle {t} faces inward");
+                }
+                let ns = s.shading[t as usize].normals.expect("sphere normals");
+                for (p, n) in [a, b, c].iter().zip(ns) {
+                    assert!(
+                        (n.length() - 1.0).abs() < 1e-4 && close(n, *p / 2.0),
+                        "{n} at {p}"
+                    );
+                }
             }
+        }
+        if (a.z - 5.0).abs() < 1e-6 {
+            assert!((b - a).cross(c - a).z > 0.0, "disk faces +z");
+            assert!([a, b, c].iter().all(|p| p.truncate().length() < 1.0 + 1e-5));
         }
     }
     assert_eq!(patch, 2);
@@ -1033,4 +1050,214 @@ fn two_sided_area_lights_emit_from_both_faces() {
         "{ceiling1} {ceiling}"
     );
     assert_eq!(dark, 0.0);
+}
+
+/// A file the scene names that cannot be decoded is still one of its inputs: a render
+/// whose output would overwrite it is refused, naming both, and the file is unchanged.
+#[test]
+fn undecodable_files_the_scene_names_are_inputs_an_output_may_not_overwrite() {
+    let dir = scratch("pbrt_undecodable_inputs");
+    std::fs::write(dir.join("bad.png"), "not an image\n").expect("write");
+    std::fs::write(dir.join("env.exr"), "not an image either\n").expect("write");
+    let cases = [
+        (
+            "tx.pbrt",
+            "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"bad.png\"\n\
+             Material \"diffuse\" \"texture reflectance\" \"t\"\n",
+            "bad.png",
+            "--png",
+        ),
+        (
+            "env.pbrt",
+            "LightSource \"infinite\" \"string filename\" \"env.exr\"\n",
+            "env.exr",
+            "--out",
+        ),
+    ];
+    for (name, body, victim, flag) in cases {
+        let scene = write(&dir, name, &format!("{CAM}WorldBegin\n{body}{TRI}"));
+        let before = std::fs::read(dir.join(victim)).expect("read");
+        let mut cmd = manylight();
+        cmd.arg("render").arg(&scene);
+        if flag == "--png" {
+            cmd.arg("--out").arg(dir.join("o.exr"));
+        }
+        let out = cmd
+            .arg(flag)
+            .arg(dir.join(victim))
+            .args(["--width", "8", "--height", "8", "--vpls", "50", "-q"])
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(victim), "{name}: {err}");
+        assert_eq!(
+            std::fs::read(dir.join(victim)).expect("read"),
+            before,
+            "{name}"
+        );
+    }
+}
+
+/// Parameter lists pbrt-v4 accepts load: every parameter it defines that the importer
+/// reads or approximates is consumed, however many of them are given, and a constant
+/// `float` stands where pbrt-v4 takes a float texture.
+#[test]
+fn every_parameter_pbrt_v4_defines_is_consumed() {
+    let dir = scratch("pbrt_all_parameters");
+    for body in [
+        "Shape \"sphere\" \"float radius\" 0.5 \"float zmin\" -0.5 \"float zmax\" 0.5\n",
+        "Shape \"sphere\" \"float zmin\" -0.5 \"float zmax\" 0.5 \"float phimax\" 180\n",
+        "Material \"diffuse\" \"float displacement\" 0.1\nShape \"sphere\"\n",
+        "Material \"conductor\" \"rgb reflectance\" [0.9 0.8 0.7] \"spectrum eta\" \"metal-Au-eta\" \
+         \"spectrum k\" \"metal-Au-k\" \"float roughness\" 0.1\nShape \"sphere\"\n",
+        "Material \"conductor\" \"float vroughness\" 0.2\nShape \"sphere\"\n",
+    ] {
+        let s = load_in(&dir, &format!("{CAM}WorldBegin\n{body}"));
+        assert!(s.is_ok(), "{body}: {}", s.err().map_or(String::new(), |e| e.to_string()));
+    }
+    let film = CAM.replace(
+        "\"integer yresolution\" 8",
+        "\"integer yresolution\" 8 \"float cropwindow\" [0 1 0 1] \"integer pixelbounds\" [0 8 0 8]",
+    );
+    let s = load_in(&dir, &format!("{film}WorldBegin\n{TRI}"));
+    assert!(
+        s.is_ok(),
+        "{}",
+        s.err().map_or(String::new(), |e| e.to_string())
+    );
+}
+
+/// A parameter given twice is refused as pbrt-v4 refuses it, in those words, at its line.
+#[test]
+fn a_parameter_given_twice_is_an_error_saying_so() {
+    let dir = scratch("pbrt_parameter_twice");
+    let e = load_err(
+        &dir,
+        &format!(
+            "{CAM}WorldBegin\nMaterial \"diffuse\" \"rgb reflectance\" [1 0 0]\n\
+             \"rgb reflectance\" [0 1 0]\n{TRI}"
+        ),
+    );
+    assert!(
+        e.contains("scene.pbrt:7") && e.contains("\"rgb reflectance\" given twice"),
+        "{e}"
+    );
+}
+
+/// What pbrt-v4 refuses is refused at its file and line: an unclosed `AttributeBegin`,
+/// a texture or object defined twice, `WorldEnd` (not a pbrt-v4 directive), undefined
+/// textures wherever they are named, a texture of the wrong namespace, a texture that
+/// names itself, and a non-square environment image.
+#[test]
+fn what_pbrt_v4_refuses_is_refused_at_its_line() {
+    let dir = scratch("pbrt_v4_refusals");
+    let mut f = manylight::film::Film::new(8, 4);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::ONE);
+    crate::common::write_raw_exr(&dir.join("wide.exr"), &f);
+    let g = "Texture \"g\" \"float\" \"constant\" \"float value\" 0.5\n";
+    let c = "Texture \"c\" \"spectrum\" \"constant\" \"rgb value\" [1 0 0]\n";
+    for (body, line, words) in [
+        (format!("AttributeBegin\n{TRI}"), 6, "missing AttributeEnd"),
+        (format!("{c}{c}"), 7, "Redefining texture \"c\""),
+        (
+            "ObjectBegin \"a\"\nObjectEnd\nObjectBegin \"a\"\nObjectEnd\n".to_string(),
+            8,
+            "redefining the object \"a\"",
+        ),
+        (
+            format!("{TRI}WorldEnd\n"),
+            7,
+            "unknown directive \"WorldEnd\"",
+        ),
+        (
+            format!("Material \"diffuse\" \"texture displacement\" \"nope\"\n{TRI}"),
+            6,
+            "texture \"nope\" was never defined",
+        ),
+        (
+            "Shape \"sphere\" \"texture alpha\" \"nope\"\n".to_string(),
+            6,
+            "texture \"nope\" was never defined",
+        ),
+        (
+            format!("{g}Material \"diffuse\" \"texture reflectance\" \"g\"\n"),
+            7,
+            "texture \"g\" is a float texture, where a spectrum texture is needed",
+        ),
+        (
+            format!("{c}Material \"conductor\" \"texture roughness\" \"c\"\n"),
+            7,
+            "texture \"c\" is a spectrum texture, where a float texture is needed",
+        ),
+        (
+            "Texture \"s\" \"spectrum\" \"scale\" \"texture tex\" \"s\"\n".to_string(),
+            6,
+            "texture \"s\" is not defined",
+        ),
+        (
+            "LightSource \"infinite\" \"string filename\" \"wide.exr\"\n".to_string(),
+            6,
+            "non-square",
+        ),
+    ] {
+        let e = load_err(&dir, &format!("{CAM}WorldBegin\n{body}"));
+        assert!(
+            e.contains(&format!("scene.pbrt:{line}")) && e.contains(words),
+            "{body}\n{e}"
+        );
+    }
+    let s = load_lenient(&dir, &format!("{CAM}WorldBegin\n{TRI}WorldEnd\n")).expect("lenient");
+    assert!(has_warning(&s, "WorldEnd"), "{:?}", s.warnings);
+}
+
+/// The texel bounds hold for a texture's final texels, after `invert` and after the
+/// `scale` class: each is refused at the statement, naming the image.
+#[test]
+fn texel_bounds_hold_after_invert_and_scale() {
+    let dir = scratch("pbrt_final_texels");
+    let mut f = manylight::film::Film::new(2, 2);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::splat(5.0));
+    crate::common::write_raw_exr(&dir.join("five.exr"), &f);
+    f.pixels.iter_mut().for_each(|p| *p = Vec3::splat(1e11));
+    crate::common::write_raw_exr(&dir.join("big.exr"), &f);
+    let image = |name: &str, file: &str, extra: &str| {
+        format!(
+            "Texture \"{name}\" \"spectrum\" \"imagemap\" \"string filename\" \"{file}\"{extra}\n"
+        )
+    };
+    let scale = |by: &str| {
+        format!("Texture \"s\" \"spectrum\" \"scale\" \"texture tex\" \"i\" \"float scale\" {by}\n")
+    };
+    for (body, line, file, how) in [
+        (
+            image("i", "five.exr", " \"bool invert\" true"),
+            6,
+            "five.exr",
+            "after invert",
+        ),
+        (
+            format!("{}{}", image("i", "five.exr", ""), scale("-1")),
+            7,
+            "five.exr",
+            "after scale",
+        ),
+        (
+            format!("{}{}", image("i", "big.exr", ""), scale("1e3")),
+            7,
+            "big.exr",
+            "after scale",
+        ),
+    ] {
+        let e = load_err(
+            &dir,
+            &format!(
+                "{CAM}WorldBegin\n{body}Material \"diffuse\" \"texture reflectance\" \"i\"\n{TRI}"
+            ),
+        );
+        assert!(
+            e.contains(&format!("scene.pbrt:{line}")) && e.contains(file) && e.contains(how),
+            "{body}\n{e}"
+        );
+    }
 }

@@ -30,7 +30,7 @@ use crate::scene::ply::PlyMesh;
 use crate::scene::{Material, Overrides, Scene};
 use glam::{DMat4, DVec3};
 use lexer::{excerpt, Cursor, Params, Tok};
-use materials::Tex;
+use materials::{Tex, TexKind};
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -132,6 +132,10 @@ pub(crate) enum Geometry {
     Ply(PathBuf),
 }
 
+/// Bytes a placed triangle takes with its vertices and the acceleration structure (the
+/// estimate that instanced geometry is checked against before it is placed).
+pub(crate) const PLACED_TRIANGLE_BYTES: u64 = 100;
+
 /// One shape with the state it was declared in.
 #[derive(Clone)]
 pub(crate) struct Shape {
@@ -160,11 +164,20 @@ pub(crate) struct Importer {
     unknown_directives: HashMap<PathBuf, usize>,
     /// Textures named by a parameter before any `Texture` defined them: the name, where,
     /// and the parameter ([`Importer::check_textures`]).
-    undefined_textures: Vec<(String, At, String)>,
+    undefined_textures: Vec<(String, TexKind, At, String)>,
     pub(crate) data: MeshData,
     pub(crate) warnings: Vec<String>,
     pub(crate) approximations: BTreeSet<String>,
+    /// Textures without a pbrt type (the Mitsuba importer's), usable as either kind.
     pub(crate) textures: HashMap<String, Tex>,
+    /// The `Texture` statements' textures: pbrt-v4 keeps float and spectrum textures in
+    /// separate namespaces.
+    typed_textures: HashMap<(TexKind, String), Tex>,
+    /// A `Texture` statement is being read: the textures it names must be defined
+    /// already (pbrt-v4 creates textures in the order of their statements).
+    defining_texture: bool,
+    /// The image file each image texture of a `Texture` statement comes from.
+    image_paths: HashMap<u32, PathBuf>,
     named_materials: HashMap<String, Option<u32>>,
     /// Named materials used before their `MakeNamedMaterial` (pbrt-v4 looks names up once
     /// the whole scene is read): the material slot the shapes took, and the first use.
@@ -177,6 +190,12 @@ pub(crate) struct Importer {
     object: Option<(String, Vec<Shape>)>,
     pub(crate) shapes: Vec<Shape>,
     stack: Vec<State>,
+    /// What the shapes added so far cost ([`Shape::cost`]).
+    shape_cost: u64,
+    /// The cost of each object's shapes, which each `ObjectInstance` adds again.
+    object_costs: HashMap<String, u64>,
+    /// The statement that pushed each entry of `stack`.
+    stack_at: Vec<(String, At)>,
     pub(crate) state: State,
     in_world: bool,
     pub(crate) options: build::Options,
@@ -184,7 +203,35 @@ pub(crate) struct Importer {
     media: HashMap<String, media::MediumDef>,
 }
 
+impl Shape {
+    /// Bytes this shape takes while the scene is parsed and, for a mesh known by then,
+    /// once its triangles are placed.
+    pub(crate) fn cost(&self) -> u64 {
+        let triangles = match &self.geometry {
+            Geometry::Mesh(m) => m.triangles.len() as u64,
+            Geometry::Ply(_) => 0,
+        };
+        let own = std::mem::size_of::<Shape>() + self.at.0.as_os_str().len();
+        triangles
+            .saturating_mul(PLACED_TRIANGLE_BYTES)
+            .saturating_add(own as u64)
+    }
+}
+
 impl Importer {
+    /// Adds `bytes` to the cost of the scene's shapes ([`Shape::cost`]) and checks that
+    /// it fits in memory with what the parse holds, before the shapes are added: a refusal
+    /// names the statement at `at`.
+    pub(crate) fn reserve_shapes(&mut self, bytes: u64, at: &At) -> Result<()> {
+        self.shape_cost = self.shape_cost.saturating_add(bytes);
+        let cost = self.shape_cost;
+        self.reserve_parse("shapes and the geometry they will place", cost, &at.0)
+            .map_err(|e| match e {
+                Error::Input { message, .. } => Error::input(&at.0, Some(at.1), message),
+                other => other,
+            })
+    }
+
     /// Once every file is read: a named material used but never made is an error at its
     /// first use; shapes of one made `interface` after their use are dropped.
     pub(crate) fn check_materials(&mut self) -> Result<()> {
@@ -301,6 +348,9 @@ impl Importer {
             warnings: Vec::new(),
             approximations: BTreeSet::new(),
             textures: HashMap::new(),
+            typed_textures: HashMap::new(),
+            defining_texture: false,
+            image_paths: HashMap::new(),
             named_materials: HashMap::new(),
             pending_materials: HashMap::new(),
             interface_slots: Vec::new(),
@@ -309,6 +359,9 @@ impl Importer {
             object: None,
             shapes: Vec::new(),
             stack: Vec::new(),
+            shape_cost: 0,
+            object_costs: HashMap::new(),
+            stack_at: Vec::new(),
             state: State {
                 ctm: DMat4::IDENTITY,
                 reverse: false,
@@ -438,11 +491,13 @@ impl Importer {
                     return Err(c.error("AttributeBegin nested too deeply"));
                 }
                 self.stack.push(self.state.clone());
+                self.stack_at.push((name.to_string(), at.clone()));
             }
             "AttributeEnd" | "TransformEnd" => {
                 let Some(s) = self.stack.pop() else {
                     return Err(c.error(format!("{name} without a matching begin")));
                 };
+                self.stack_at.pop();
                 if name == "TransformEnd" {
                     self.state.ctm = s.ctm;
                 } else {
@@ -466,23 +521,34 @@ impl Importer {
                     .insert("world".into(), self.options.mirror);
                 self.state.ctm = self.options.mirror;
                 self.stack.clear();
+                self.stack_at.clear();
             }
-            "WorldEnd" => {}
             "ObjectBegin" => {
                 let n = c.string("an object name")?;
                 if self.object.is_some() {
                     return Err(c.error("ObjectBegin inside another object"));
                 }
+                if self.objects.contains_key(&n) {
+                    // pbrt-v4: "Redefining instance".
+                    return Err(c.error(format!(
+                        "ObjectBegin: redefining the object {} (pbrt-v4 refuses this)",
+                        excerpt(&n)
+                    )));
+                }
                 self.stack.push(self.state.clone());
+                self.stack_at.push((name.to_string(), at.clone()));
                 self.object = Some((n, Vec::new()));
             }
             "ObjectEnd" => {
                 let Some((n, shapes)) = self.object.take() else {
                     return Err(c.error("ObjectEnd without ObjectBegin"));
                 };
+                let cost = shapes.iter().fold(0u64, |a, s| a.saturating_add(s.cost()));
+                self.object_costs.insert(n.clone(), cost);
                 self.objects.insert(n, shapes);
                 if let Some(s) = self.stack.pop() {
                     self.state = s;
+                    self.stack_at.pop();
                 }
             }
             "ObjectInstance" => {
@@ -502,6 +568,11 @@ impl Importer {
                 if self.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
                     return Err(c.error(format!("more than {MAX_SHAPES} shapes after instancing")));
                 }
+                let cost = self.object_costs.get(&n).copied().unwrap_or(0);
+                self.reserve_shapes(cost, &at)?;
+                let Some(shapes) = self.objects.get(&n) else {
+                    return Ok(None);
+                };
                 let ctm = self.state.ctm;
                 let placed: Vec<Shape> = shapes
                     .iter()
@@ -628,9 +699,17 @@ impl Importer {
                 let n = c.string("a texture name")?;
                 let ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
                 self.known_type(&at, "texture value", &ty, &["spectrum", "float"])?;
+                let kind = if ty == "float" {
+                    TexKind::Float
+                } else {
+                    TexKind::Spectrum
+                };
                 let class = c.string("a texture class")?;
                 let ps = self.params(c)?;
-                self.texture(&n, &class, &ps, &at)?;
+                self.defining_texture = true;
+                let made = self.texture(&n, kind, &class, &ps, &at);
+                self.defining_texture = false;
+                made?;
             }
             "AreaLightSource" => {
                 let ty = c.string("an area light type")?;
@@ -741,6 +820,14 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
     }
     if imp.object.is_some() {
         return Err(Error::input(path, None, "ObjectBegin without ObjectEnd"));
+    }
+    if let Some((name, at)) = imp.stack_at.last() {
+        let end = name.replace("Begin", "End");
+        return Err(Error::input(
+            &at.0,
+            Some(at.1),
+            format!("{name} without {end} (missing {end} at the end of the scene)"),
+        ));
     }
     imp.finish(path, ov)
 }
