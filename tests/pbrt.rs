@@ -1211,8 +1211,8 @@ fn what_pbrt_v4_refuses_is_refused_at_its_line() {
     assert!(has_warning(&s, "WorldEnd"), "{:?}", s.warnings);
 }
 
-/// The texel bounds hold for a texture's final texels, after `invert` and after the
-/// `scale` class: each is refused at the statement, naming the image.
+/// The texel bounds hold for a texture's final texels, after the `scale` class: each is
+/// refused at the statement, naming the image. `invert` clamps at zero as pbrt-v4 does.
 #[test]
 fn texel_bounds_hold_after_invert_and_scale() {
     let dir = scratch("pbrt_final_texels");
@@ -1229,13 +1229,22 @@ fn texel_bounds_hold_after_invert_and_scale() {
     let scale = |by: &str| {
         format!("Texture \"s\" \"spectrum\" \"scale\" \"texture tex\" \"i\" \"float scale\" {by}\n")
     };
-    for (body, line, file, how) in [
-        (
-            image("i", "five.exr", " \"bool invert\" true"),
-            6,
-            "five.exr",
-            "after invert",
+    let inverted = load_in(
+        &dir,
+        &format!(
+            "{CAM}WorldBegin\n{}Material \"diffuse\" \"texture reflectance\" \"i\"\n{TRI}",
+            image("i", "five.exr", " \"bool invert\" true")
         ),
+    )
+    .expect("invert clamps");
+    let kd = inverted.materials[inverted.shading[0].material as usize].kd_texture;
+    let t = &inverted.textures[kd.expect("textured") as usize];
+    assert!(
+        t.texels.iter().all(|c| *c == Vec3::ZERO),
+        "{:?}",
+        &t.texels[..1]
+    );
+    for (body, line, file, how) in [
         (
             format!("{}{}", image("i", "five.exr", ""), scale("-1")),
             7,

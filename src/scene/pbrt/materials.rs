@@ -592,9 +592,10 @@ impl Importer {
                     }
                     Ok(id) => {
                         let t = self.map_texture(id, |c| {
+                            // pbrt-v4's image texture: scale, invert, then clamp at zero.
                             let c = c * scale;
                             if invert {
-                                Rgb::ONE - c
+                                (Rgb::ONE - c).max(Rgb::ZERO)
                             } else {
                                 c
                             }
