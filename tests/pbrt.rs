@@ -1270,3 +1270,25 @@ fn texel_bounds_hold_after_invert_and_scale() {
         );
     }
 }
+
+/// A file an `Include` names that cannot be read as pbrt text, or an include cycle, is an
+/// error at the `Include` statement's line.
+#[test]
+fn include_errors_name_the_include_statement() {
+    let dir = scratch("pbrt_include_errors");
+    std::fs::write(dir.join("bin.inc"), [0xffu8, 0xfe, 0x00, 0x81]).expect("binary");
+    let e = load_err(
+        &dir,
+        &format!("{CAM}WorldBegin\nInclude \"bin.inc\"\n{TRI}"),
+    );
+    assert!(
+        e.contains("scene.pbrt:6: Include: ") && e.contains("bin.inc"),
+        "{e}"
+    );
+    write(&dir, "loop.pbrt", "Include \"loop.pbrt\"\n");
+    let e = load_err(
+        &dir,
+        &format!("{CAM}WorldBegin\nInclude \"loop.pbrt\"\n{TRI}"),
+    );
+    assert!(e.contains("loop.pbrt:1: Include nested deeper"), "{e}");
+}

@@ -684,15 +684,22 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
         let include = imp.directive(&name, &mut c)?;
         cursors.push(c);
         if let Some(file) = include {
+            // Errors name the statement that includes the file, then the file.
+            let here = |cursors: &Vec<Cursor>, m: String| match cursors.last() {
+                Some(c) => c.error(m),
+                None => Error::input(path, None, m),
+            };
             includes += 1;
             if cursors.len() > MAX_INCLUDE_DEPTH || includes > MAX_INCLUDES {
-                return Err(Error::input(
-                    path,
-                    None,
+                return Err(here(
+                    &cursors,
                     format!("Include nested deeper than {MAX_INCLUDE_DEPTH}, or more than {MAX_INCLUDES} in all (a cycle?)"),
                 ));
             }
-            let text = imp.read_file(&file)?;
+            let text = imp.read_file(&file).map_err(|e| match e {
+                Error::Input { .. } => here(&cursors, format!("Include: {e}")),
+                other => other,
+            })?;
             imp.held = imp.held.saturating_add(text.len() as u64);
             imp.data.files.push(file.clone());
             cursors.push(Cursor::new(file, text));
