@@ -1272,7 +1272,7 @@ fn texel_bounds_hold_after_invert_and_scale() {
 }
 
 /// A file an `Include` names that cannot be read as pbrt text, or an include cycle, is an
-/// error at the `Include` statement's line.
+/// error at the `Include` statement's line; an unclosed `ObjectBegin` at its own.
 #[test]
 fn include_errors_name_the_include_statement() {
     let dir = scratch("pbrt_include_errors");
@@ -1283,6 +1283,11 @@ fn include_errors_name_the_include_statement() {
     );
     assert!(
         e.contains("scene.pbrt:6: Include: ") && e.contains("bin.inc"),
+        "{e}"
+    );
+    let e = load_err(&dir, &format!("{CAM}WorldBegin\nObjectBegin \"o\"\n{TRI}"));
+    assert!(
+        e.contains("scene.pbrt:6: ObjectBegin without ObjectEnd"),
         "{e}"
     );
     write(&dir, "loop.pbrt", "Include \"loop.pbrt\"\n");

@@ -712,9 +712,7 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
             "the scene ends before WorldBegin (pbrt-v4 needs a world block)",
         ));
     }
-    if imp.object.is_some() {
-        return Err(Error::input(path, None, "ObjectBegin without ObjectEnd"));
-    }
+    // An unclosed `ObjectBegin` is on the stack too: the innermost unclosed block is named.
     if let Some((name, at)) = imp.stack_at.last() {
         let end = name.replace("Begin", "End");
         return Err(Error::input(
