@@ -2,7 +2,7 @@
 //! memory and time it needs (`render --estimate`).
 //!
 //! Memory: the estimate that `render` checks against the machine before it allocates
-//! anything ([`render::memory_estimate`]), and the peak resident set of the pilot below,
+//! anything ([`RenderConfig::memory_estimate`]), and the peak resident set of the pilot below,
 //! which runs every stage of the render and so holds what the render holds but its film.
 //!
 //! Time: a pilot runs every stage of the render ([`render::set_up`]) once, then the
@@ -31,6 +31,7 @@ use crate::memory;
 use crate::part::Region;
 use crate::render::{self, RenderConfig};
 use crate::scene::Scene;
+use crate::solver;
 use indicatif::ProgressBar;
 use std::time::Instant;
 
@@ -81,8 +82,7 @@ pub fn pilot_rows(y0: usize, y1: usize) -> (usize, usize) {
 /// the seconds already spent loading the scene and hashing the inputs. Refused, like the
 /// render, when its memory estimate exceeds what the machine has.
 pub fn measure(scene: &Scene, cfg: &RenderConfig, start_s: f64) -> Result<Estimate> {
-    let e = render::memory_estimate(scene, cfg);
-    memory::check_for(&e, "this render", &scene.path)?;
+    let e = cfg.memory_estimate(scene);
     let mut parts = e.parts.clone();
     parts.sort_by_key(|p| std::cmp::Reverse(p.1));
     let hidden = ProgressBar::hidden();
@@ -102,13 +102,14 @@ pub fn measure(scene: &Scene, cfg: &RenderConfig, start_s: f64) -> Result<Estima
         y1: a,
         ..region
     };
-    let (_, _, global_s) = s.solve(scene, cfg, Some(none), &hidden);
+    let solve = |r| solver::solve(&s.inputs, s.settings.as_ref(), Some(r), &hidden).time_s;
+    let global_s = solve(none);
     let band = Region {
         y0: a,
         y1: b,
         ..region
     };
-    let (_, _, solve_s) = s.solve(scene, cfg, Some(band), &hidden);
+    let solve_s = solve(band);
     let pilot_pixels = (band.width() * band.height()) as u64;
     let pixels = (region.width() * region.height()) as u64;
     let per_pixel_s = (solve_s - global_s).max(0.0) / pilot_pixels.max(1) as f64;

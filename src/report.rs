@@ -6,6 +6,7 @@ use crate::provenance::Provenance;
 use crate::render::{RenderConfig, RenderOutput, Timings};
 use crate::scene::{Scene, VplDistribution};
 use crate::solver::cut::spot::SpotMode;
+use crate::solver::VplSource;
 use crate::target::PilotReport;
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -93,7 +94,8 @@ impl RenderReport {
         provenance: Provenance,
     ) -> RenderReport {
         let l = &out.lights;
-        let generated = cfg.load_vpls.is_none();
+        // A preparation's VPLs were generated for this scene; a VPL file's may not be.
+        let generated = !matches!(cfg.inputs.vpls, VplSource::File(_));
         let pixels = (out.film.width * out.film.height).max(1) as f64;
         let per_pixel = |n: usize| n as f64 / pixels;
         let g = &out.generate;
@@ -108,9 +110,9 @@ impl RenderReport {
             scene: crate::provenance::escape_path(&scene.path),
             width: out.film.width,
             height: out.film.height,
-            spp: cfg.spp,
+            spp: cfg.inputs.spp,
             part,
-            loaded_prep: cfg.load_prep.is_some(),
+            loaded_prep: matches!(cfg.inputs.vpls, VplSource::Prep(_)),
             seed: scene.vpl.seed,
             max_bounces: scene.vpl.max_bounces,
             clamp: scene.vpl.clamp,

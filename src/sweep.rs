@@ -3,7 +3,7 @@
 //!
 //! One sweep shares the scene, the visibility backend, the VPLs and the gather points
 //! between all runs, so a run's `time_s` is only what differs between methods: the solver
-//! ([`crate::render::solve`]: preparation such as light-tree builds, plus the render). The
+//! ([`crate::solver::run`]: preparation such as light-tree builds, plus the render). The
 //! reference is a brute-force render over all VPLs, or an image the caller supplies.
 //!
 //! # Knobs
@@ -20,11 +20,8 @@
 
 use crate::film::metrics::{self, DiffMetrics};
 use crate::film::{Film, FilmError};
-use crate::gather::GatherBuffer;
 use crate::light::LightSet;
-use crate::scene::Scene;
-use crate::solver::{Apply, Method, Settings};
-use crate::visibility::Visibility;
+use crate::solver::{Apply, Frame, Inputs, Method, Settings};
 use indicatif::ProgressBar;
 use std::path::Path;
 
@@ -183,12 +180,10 @@ impl Metric {
     }
 }
 
-/// Shared inputs of every run.
-pub struct Inputs<'a> {
-    pub scene: &'a Scene,
-    pub gather: &'a GatherBuffer,
-    pub lights: &'a LightSet,
-    pub vis: &'a dyn Visibility,
+/// What every run of a sweep shares.
+pub struct Shared<'a> {
+    /// The scene's inputs (the same VPLs and gather points for every run).
+    pub inputs: &'a Inputs<'a>,
     /// Each method's settings before its knob is applied (from its flags); a method not
     /// here starts from its defaults.
     pub settings: &'a [Box<dyn Settings>],
@@ -198,42 +193,40 @@ pub struct Inputs<'a> {
 /// with metrics against `reference` (against itself when `None`: the run *is* the
 /// reference). Advances `progress` by the image's pixels per repetition.
 pub fn measure(
-    inputs: &Inputs<'_>,
+    shared: &Shared<'_>,
     run: Run,
     reference: Option<&Film>,
     repeat: usize,
     progress: &ProgressBar,
 ) -> Result<(Film, RunResult), metrics::DiffError> {
-    let mut settings = inputs
+    let inputs = shared.inputs;
+    let mut settings = shared
         .settings
         .iter()
         .find(|s| s.method() == run.method)
         .map_or_else(|| (run.method.defaults)(), |s| s.boxed());
     let k = run.method.knob.as_ref();
     let subset;
-    let mut lights = inputs.lights;
+    let mut lights = &inputs.lights;
     if let (Some(k), Some(v)) = (k, run.value) {
         match k.apply {
             Apply::Settings => settings.set_knob(v),
             Apply::LightFraction => {
-                subset = subsample(inputs.lights, v);
+                subset = subsample(&inputs.lights, v);
                 lights = &subset;
             }
         }
     }
+    let frame = Frame {
+        lights,
+        ..inputs.frame(inputs.spot_mode(settings.as_ref()), None, progress)
+    };
     let mut times = Vec::new();
     let mut first = None;
     for _ in 0..repeat.max(1) {
-        let (film, stats, secs) = crate::render::solve(
-            inputs.scene,
-            inputs.gather,
-            lights,
-            inputs.vis,
-            settings.as_ref(),
-            progress,
-        );
-        times.push(secs);
-        first.get_or_insert((film, stats));
+        let solved = crate::solver::run(&frame, settings.as_ref());
+        times.push(solved.time_s);
+        first.get_or_insert((solved.film, solved.stats));
     }
     let (film, stats) = first.expect("at least one repetition");
     let m = metrics::diff(&film, reference.unwrap_or(&film))?;
@@ -271,7 +264,7 @@ pub struct SweepOutput {
 /// [`REFERENCE_RUN`] in `runs` instead of being rendered twice. `each` sees every run's
 /// film (e.g. to save it). Results are in the order of `runs`; Pareto flags by `metric`.
 pub fn execute(
-    inputs: &Inputs<'_>,
+    inputs: &Shared<'_>,
     runs: &[Run],
     reference: Option<Film>,
     repeat: usize,

@@ -22,13 +22,9 @@
 
 use crate::film::{metrics, Film};
 use crate::gather::GatherBuffer;
-use crate::light::LightSet;
 use crate::math::{domain, keyed_rng};
-use crate::render::solve_region;
-use crate::scene::Scene;
 use crate::solver::cut::spot::SpotMode;
-use crate::solver::{Apply, Settings};
-use crate::visibility::Visibility;
+use crate::solver::{run, Apply, Frame, Inputs, Settings};
 use indicatif::ProgressBar;
 use std::time::Instant;
 
@@ -91,16 +87,11 @@ pub fn pilot_buffer(g: &GatherBuffer, seed: u64) -> (GatherBuffer, Vec<usize>) {
     (buffer, pixels)
 }
 
-/// Chooses the knob of `settings` for `target` (see the module documentation); returns
-/// the settings to render with and the pilot's report. `spot`: the render's spot stage.
-#[allow(clippy::too_many_arguments)]
+/// Chooses the knob of `settings` for `target` over `inputs` (see the module
+/// documentation); returns the settings to render with and the pilot's report.
 pub fn choose(
-    scene: &Scene,
-    gather: &GatherBuffer,
-    lights: &LightSet,
-    vis: &dyn Visibility,
+    inputs: &Inputs<'_>,
     settings: &dyn Settings,
-    spot: SpotMode,
     target: f64,
 ) -> Result<(Box<dyn Settings>, PilotReport), metrics::DiffError> {
     let t0 = Instant::now();
@@ -123,38 +114,39 @@ pub fn choose(
         };
         return Ok((settings.boxed(), report));
     };
-    let (pilot, pixels) = pilot_buffer(gather, scene.vpl.seed);
+    let (pilot, pixels) = pilot_buffer(&inputs.gather, inputs.seed);
     let exact = crate::solver::brute::BruteForce::default();
     // Methods whose structures are global render the whole image, read at the pilot's
     // pixels; the others render the pilot's pixels alone (brute force's pixels do not
     // depend on each other, so the reference is the same either way).
     let whole = settings.global_structures();
-    let run = |s: &dyn Settings, spot: SpotMode| {
+    let render_at = |s: &dyn Settings| {
+        let whole_image = inputs.frame(inputs.spot_mode(s), None, &hidden);
         if whole {
-            let f = solve_region(scene, gather, lights, vis, s, spot, None, None, &hidden).0;
+            let f = run(&whole_image, s).film;
             let px = pixels.iter().map(|&p| f.pixels[p]).collect();
             Film::from_pixels(pixels.len(), 1, px).unwrap_or_else(|| Film::new(1, 1))
         } else {
-            solve_region(scene, &pilot, lights, vis, s, spot, None, None, &hidden).0
+            let frame = Frame {
+                gather: &pilot,
+                ..whole_image
+            };
+            run(&frame, s).film
         }
     };
-    let reference = solve_region(
-        scene,
-        &pilot,
-        lights,
-        vis,
+    let reference = run(
+        &Frame {
+            gather: &pilot,
+            ..inputs.frame(SpotMode::Exact, None, &hidden)
+        },
         &exact,
-        SpotMode::Exact,
-        None,
-        None,
-        &hidden,
     )
-    .0;
+    .film;
     let mut runs: Vec<[f64; 2]> = Vec::new();
     let mut measure = |v: f64| -> Result<(f64, Vec<f64>), metrics::DiffError> {
         let mut s = settings.boxed();
         s.set_knob(v);
-        let f: Film = run(s.as_ref(), spot);
+        let f: Film = render_at(s.as_ref());
         let e = metrics::relative_errors(&f, &reference)?.0;
         let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
         runs.push([v, mean]);

@@ -3,11 +3,8 @@
 
 use crate::common::*;
 use glam::Vec3;
-use indicatif::ProgressBar;
-use manylight::gather;
 use manylight::light;
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::visibility;
 use std::f32::consts::PI;
 
@@ -29,15 +26,9 @@ fn check_pixels(
     for kind in backends() {
         let vis = visibility::build(kind, scene.geometry()).expect("backend");
         let (lights, _) = light::generate(scene, vis.as_ref());
-        let g = gather::trace(scene, vis.as_ref(), 1, 1);
-        let (film, _, _) = solve(
-            scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            (BRUTE.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        );
+        let i = inputs(scene, vis.as_ref(), lights, 1, 1);
+        let g = &i.gather;
+        let film = solve(&i, (BRUTE.defaults)().as_ref()).film;
         let mut checked = 0;
         for p in 0..g.pixels() {
             let pts = g.pixel_points(p);

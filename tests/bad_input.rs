@@ -363,8 +363,8 @@ fn unknown_key_in_a_table_array_names_its_own_line() {
 /// coordinates already, so the vertex is changed after loading.
 #[test]
 fn backend_refusal_names_the_mesh_file_and_the_scene_file() {
-    use manylight::render::build_backend;
     use manylight::scene::{Overrides, Scene};
+    use manylight::solver::inputs::build_backend;
     let dir = scratch("backend_vertex");
     cornell_obj(&dir);
     write(

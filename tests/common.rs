@@ -13,6 +13,30 @@ pub use manylight::solver::lightslice::METHOD as LIGHTSLICE;
 pub use manylight::solver::mdlc::METHOD as MDLC;
 pub use manylight::solver::mrcs::METHOD as MRCS;
 
+/// The inputs of `scene` on `vis` over `lights`, one gather point per camera sample at
+/// `spp` (drawn from `seed`): [`manylight::solver::prepare`], as every command makes them.
+pub fn inputs<'a>(
+    scene: &'a Scene,
+    vis: &'a dyn manylight::visibility::Visibility,
+    lights: manylight::light::LightSet,
+    spp: usize,
+    seed: u64,
+) -> manylight::solver::Inputs<'a> {
+    let mut how = manylight::solver::Prepare::new(scene);
+    how.spp = spp;
+    how.seed = seed;
+    how.vpls = manylight::solver::VplSource::Given(lights);
+    manylight::solver::prepare(scene, manylight::solver::Backend::Shared(vis), how).expect("inputs")
+}
+
+/// `settings`' image over `inputs`, the whole image: the film and the solver's figures.
+pub fn solve(
+    inputs: &manylight::solver::Inputs<'_>,
+    settings: &dyn manylight::solver::Settings,
+) -> manylight::solver::Solved {
+    manylight::solver::solve(inputs, settings, None, &indicatif::ProgressBar::hidden())
+}
+
 /// `method` at its defaults over `lights`, one gather point per camera sample at `spp`
 /// (drawn from `seed`) on `vis`: the film and the gather points.
 pub fn solve_defaults(
@@ -23,16 +47,9 @@ pub fn solve_defaults(
     spp: usize,
     seed: u64,
 ) -> (manylight::film::Film, manylight::gather::GatherBuffer) {
-    let g = manylight::gather::trace(scene, vis, spp, seed);
-    let (film, _, _) = manylight::render::solve(
-        scene,
-        &g,
-        lights,
-        vis,
-        (method.defaults)().as_ref(),
-        &indicatif::ProgressBar::hidden(),
-    );
-    (film, g)
+    let i = inputs(scene, vis, lights.clone(), spp, seed);
+    let film = solve(&i, (method.defaults)().as_ref()).film;
+    (film, i.gather)
 }
 
 /// The backends this build can test (Embree only when built with it).
@@ -298,8 +315,14 @@ pub struct Prepared {
 
 impl Prepared {
     pub fn new(scene: Scene) -> Prepared {
-        let vis = manylight::visibility::build(fast_backend(), scene.geometry()).expect("backend");
-        let (lights, _) = manylight::light::generate(&scene, vis.as_ref());
+        let vis =
+            manylight::solver::inputs::build_backend(&scene, fast_backend()).expect("backend");
+        let (lights, _, _) = manylight::solver::inputs::lights(
+            &scene,
+            vis.as_ref(),
+            manylight::solver::VplSource::Generate,
+        )
+        .expect("lights");
         Prepared { scene, vis, lights }
     }
 
@@ -315,32 +338,23 @@ impl Prepared {
         Prepared::new(Scene::load(&path, &ov).expect("scene"))
     }
 
-    /// Gather points at `spp` samples per pixel (seed 1).
-    pub fn gather(&self, spp: usize) -> manylight::gather::GatherBuffer {
-        manylight::gather::trace(&self.scene, self.vis.as_ref(), spp, 1)
+    /// The inputs at `spp` samples per pixel (seed 1).
+    pub fn inputs(&self, spp: usize) -> manylight::solver::Inputs<'_> {
+        inputs(&self.scene, self.vis.as_ref(), self.lights.clone(), spp, 1)
     }
 
-    /// `settings`' image over gather points `g`.
+    /// `settings`' image over `inputs`.
     pub fn solve(
         &self,
-        g: &manylight::gather::GatherBuffer,
+        inputs: &manylight::solver::Inputs<'_>,
         settings: &dyn manylight::solver::Settings,
     ) -> manylight::film::Film {
-        let pb = indicatif::ProgressBar::hidden();
-        manylight::render::solve(
-            &self.scene,
-            g,
-            &self.lights,
-            self.vis.as_ref(),
-            settings,
-            &pb,
-        )
-        .0
+        solve(inputs, settings).film
     }
 
-    /// The exact sum (brute force) over gather points `g`.
-    pub fn exact(&self, g: &manylight::gather::GatherBuffer) -> manylight::film::Film {
-        self.solve(g, &manylight::solver::brute::BruteForce::default())
+    /// The exact sum (brute force) over `inputs`.
+    pub fn exact(&self, inputs: &manylight::solver::Inputs<'_>) -> manylight::film::Film {
+        self.solve(inputs, &manylight::solver::brute::BruteForce::default())
     }
 }
 

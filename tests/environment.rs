@@ -10,7 +10,6 @@ use manylight::gather;
 use manylight::light::environment::Environment;
 use manylight::light::{self, LightSet};
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::Scene;
 use manylight::solver::cut::spot::SpotMode;
 use manylight::solver::lightcuts::LightcutsSettings;
@@ -380,18 +379,12 @@ fn spot_light_matches_the_closed_form_in_every_solver() {
     };
     scene.spot_lights.push(spot);
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = light::generate(&scene, vis.as_ref()).0;
+    let i = inputs(&scene, vis.as_ref(), lights, 1, 1);
+    let g = &i.gather;
     let (mut lit, mut dark) = (0, 0);
     for &method in manylight::solver::METHODS {
-        let (f, _, _) = solve(
-            &scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            (method.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        );
+        let f = solve(&i, (method.defaults)().as_ref()).film;
         for (pi, px) in f.pixels.iter().enumerate() {
             let Some(gp) = g.pixel_points(pi).first() else {
                 continue;
@@ -513,8 +506,7 @@ fn many_spot_lights_are_cut_within_the_error_band() {
         });
     }
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-    let lights = LightSet::default();
+    let i = inputs(&scene, vis.as_ref(), LightSet::default(), 1, 1);
     let run = |method: &'static Method, error: f32, max_cut: u32| {
         let settings = LightcutsSettings {
             error,
@@ -530,17 +522,10 @@ fn many_spot_lights_are_cut_within_the_error_band() {
             "brute" => SpotMode::Exact,
             _ => SpotMode::Cut { error, max_cut },
         };
-        let (f, stats, _) = manylight::render::solve_region(
-            &scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            settings.as_ref(),
-            spot,
-            None,
-            None,
-            &ProgressBar::hidden(),
-        );
+        let pb = ProgressBar::hidden();
+        let frame = i.frame(spot, None, &pb);
+        let manylight::solver::Solved { film: f, stats, .. } =
+            manylight::solver::run(&frame, settings.as_ref());
         let cut = stats.extra["spot_avg_cut"].as_f64().expect("spot_avg_cut");
         (f, cut, stats.shadow_rays)
     };

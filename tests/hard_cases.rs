@@ -4,39 +4,19 @@
 
 use crate::common::*;
 use glam::Vec3;
-use indicatif::ProgressBar;
 use manylight::film::Film;
-use manylight::gather;
 use manylight::light::{self, LightSet, OmniVpl, OrientedVpl};
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
 use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::Method;
 use manylight::visibility;
 
-/// Every solver the library has; a new method joins the suite by being added to the enum.
+/// Every solver the library has: a method joins the suite by its line of the table,
+/// with its energy tolerance ([`Method::tolerance`]).
 fn solvers() -> &'static [&'static Method] {
     manylight::solver::METHODS
-}
-
-/// How far a method's image mean may be from brute force's on the same lights and
-/// backend: brute force is the reference; Lightcuts' per-cluster error bound is 2% of the
-/// estimate, so its mean is well inside 5%; sampling methods get a stated wider band.
-fn energy_tolerance(method: &'static Method) -> f64 {
-    match method.name {
-        "brute" => 1e-6,
-        // Multidimensional Lightcuts bounds each pair at 2% of the pixel estimate.
-        "lightcuts" | "mdlc" => 0.05,
-        // Unbiased sampling of cluster representatives: the mean is right on average,
-        // one render may be off by its sampling error.
-        "mrcs" | "lightslice" => 0.25,
-        // Unbiased Monte Carlo over the VPLs, 16 samples per gather point; one light per
-        // node of a 32-node cut.
-        "importance-caching" | "stochastic-lightcuts" => 0.25,
-        other => panic!("{other}: give the method a tolerance here"),
-    }
 }
 
 /// One render of the suite.
@@ -46,22 +26,15 @@ struct Rendered {
     film: Film,
 }
 
-/// Renders `scene` with `lights` through every solver on every backend; checks that the
+/// Renders `scene` with `lights` through every one of `methods` on every backend; checks that the
 /// images are finite and non-negative.
-fn render_all(scene: &Scene, lights: &LightSet) -> Vec<Rendered> {
+fn render_all(methods: &[&'static Method], scene: &Scene, lights: &LightSet) -> Vec<Rendered> {
     let mut out = Vec::new();
     for backend in backends() {
         let vis = visibility::build(backend, scene.geometry()).expect("backend");
-        let g = gather::trace(scene, vis.as_ref(), 1, 1);
-        for &method in solvers() {
-            let (film, _, _) = solve(
-                scene,
-                &g,
-                lights,
-                vis.as_ref(),
-                (method.defaults)().as_ref(),
-                &ProgressBar::hidden(),
-            );
+        let i = inputs(scene, vis.as_ref(), lights.clone(), 1, 1);
+        for &method in methods {
+            let film = solve(&i, (method.defaults)().as_ref()).film;
             assert_eq!(
                 film.count_nonfinite(),
                 0,
@@ -87,7 +60,7 @@ fn render_all(scene: &Scene, lights: &LightSet) -> Vec<Rendered> {
             ..Default::default()
         };
         let method = &LIGHTCUTS;
-        let (film, _, _) = solve(scene, &g, lights, vis.as_ref(), &rs, &ProgressBar::hidden());
+        let film = solve(&i, &rs).film;
         assert_eq!(
             film.count_nonfinite(),
             0,
@@ -107,7 +80,7 @@ fn render_all(scene: &Scene, lights: &LightSet) -> Vec<Rendered> {
 }
 
 /// Every method's image mean agrees with brute force's on the same backend within
-/// [`energy_tolerance`] (relative, per channel, plus `floor` absolute).
+/// its [`Method::tolerance`] (relative, per channel, plus `floor` absolute).
 fn assert_agree(renders: &[Rendered], floor: f64) {
     for r in renders {
         let reference = renders
@@ -115,7 +88,7 @@ fn assert_agree(renders: &[Rendered], floor: f64) {
             .find(|b| b.backend == r.backend && b.method == &BRUTE)
             .expect("brute force is in every run");
         let (got, want) = (r.film.mean(), reference.film.mean());
-        let tol = energy_tolerance(r.method);
+        let tol = r.method.tolerance;
         for c in 0..3 {
             assert!(
                 (got[c] - want[c]).abs() <= tol * want[c].abs() + floor,
@@ -154,8 +127,7 @@ fn generated(scene: &Scene) -> LightSet {
     light::generate(scene, vis.as_ref()).0
 }
 
-#[test]
-fn empty_scene_and_no_lights_render_black() {
+fn empty_scene_and_no_lights_render_black(methods: &[&'static Method]) {
     // No geometry at all, one point light.
     let mut b = SceneBuilder::new();
     b.point(Vec3::ONE, Rgb::ONE);
@@ -163,7 +135,7 @@ fn empty_scene_and_no_lights_render_black() {
         camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 16, 12),
         vpl(100, 3, 1),
     );
-    assert_black_but(&render_all(&scene, &generated(&scene)), Rgb::ZERO);
+    assert_black_but(&render_all(methods, &scene, &generated(&scene)), Rgb::ZERO);
     // Geometry without any light.
     let scene = closed_box(0.5, Rgb::ZERO, 0.2).build(
         camera(Vec3::new(0.0, 0.0, 0.9), Vec3::ZERO, 16, 12),
@@ -171,11 +143,10 @@ fn empty_scene_and_no_lights_render_black() {
     );
     let lights = generated(&scene);
     assert!(lights.is_empty());
-    assert_black_but(&render_all(&scene, &lights), Rgb::ZERO);
+    assert_black_but(&render_all(methods, &scene, &lights), Rgb::ZERO);
 }
 
-#[test]
-fn black_scene_terminates_with_zero_estimates() {
+fn black_scene_terminates_with_zero_estimates(methods: &[&'static Method]) {
     // Albedo 0 everywhere: every estimate is 0, so a relative threshold can never be met;
     // the cut must still stop (bounds of 0, or the cut cap).
     let scene = closed_box(0.0, Rgb::splat(5.0), 0.3).build(
@@ -184,13 +155,12 @@ fn black_scene_terminates_with_zero_estimates() {
     );
     let lights = generated(&scene);
     // Only the directly seen emitter is lit.
-    assert_black_but(&render_all(&scene, &lights), Rgb::splat(5.0));
+    assert_black_but(&render_all(methods, &scene, &lights), Rgb::splat(5.0));
 }
 
 /// Lights in degenerate places: coincident (zero-size boxes), on and 1e-6 from the shaded
 /// surface, opposite normals in one cluster, intensities from 1e-12 to 1e12.
-#[test]
-fn degenerate_light_sets_stay_finite_and_agree() {
+fn degenerate_light_sets_stay_finite_and_agree(methods: &[&'static Method]) {
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(0.7), Rgb::ZERO);
     let p = |x: f32, z: f32| Vec3::new(x, 0.0, z);
@@ -219,11 +189,10 @@ fn degenerate_light_sets_stay_finite_and_agree() {
             intensity,
         });
     }
-    assert_agree(&render_all(&scene, &set), 1e-12);
+    assert_agree(&render_all(methods, &scene, &set), 1e-12);
 }
 
-#[test]
-fn tiny_vpls_summed_do_not_cancel() {
+fn tiny_vpls_summed_do_not_cancel(methods: &[&'static Method]) {
     // 10⁶ VPLs of tiny intensity: their f32 sum must not vanish or drift (sums are f64).
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(1.0), Rgb::ZERO);
@@ -244,16 +213,10 @@ fn tiny_vpls_summed_do_not_cancel() {
         ..Default::default()
     };
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-    for &method in solvers() {
-        let (f, _, _) = solve(
-            &scene,
-            &g,
-            &set,
-            vis.as_ref(),
-            (method.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        );
+    let i = inputs(&scene, vis.as_ref(), set, 1, 1);
+    let g = &i.gather;
+    for &method in methods {
+        let f = solve(&i, (method.defaults)().as_ref()).film;
         for (pi, px) in f.pixels.iter().enumerate() {
             let gp = g.pixel_points(pi)[0];
             let d = Vec3::new(0.0, 1.0, 0.0) - gp.position;
@@ -268,8 +231,7 @@ fn tiny_vpls_summed_do_not_cancel() {
     }
 }
 
-#[test]
-fn degenerate_triangles_do_not_break_anything() {
+fn degenerate_triangles_do_not_break_anything(methods: &[&'static Method]) {
     let mut b = closed_box(0.5, Rgb::splat(4.0), 0.3);
     let m = b.material(Rgb::splat(0.5), Rgb::splat(3.0));
     // Zero-area emitters and surfaces: repeated vertices, collinear vertices.
@@ -280,13 +242,12 @@ fn degenerate_triangles_do_not_break_anything() {
         vpl(500, 2, 1),
     );
     assert_eq!(scene.emitters.len(), 2, "zero-area emitters are skipped");
-    render_all(&scene, &generated(&scene));
+    render_all(methods, &scene, &generated(&scene));
 }
 
 /// A Cornell box scaled by 1e-4 and by 1e5 looks the same as at scale 1 (radiance does not
 /// depend on scale), so ray offsets that scale with the scene keep the image.
-#[test]
-fn extreme_scene_scales_render_the_same_image() {
+fn extreme_scene_scales_render_the_same_image(methods: &[&'static Method]) {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("scales");
     let _ = std::fs::create_dir_all(&dir);
     for f in ["CornellBox-Original.obj", "CornellBox-Original.mtl"] {
@@ -304,7 +265,7 @@ fn extreme_scene_scales_render_the_same_image() {
         std::fs::write(&path, text).expect("scene");
         let scene = Scene::load(&path, &Overrides::default()).expect("scene");
         let lights = generated(&scene);
-        let renders = render_all(&scene, &lights);
+        let renders = render_all(methods, &scene, &lights);
         assert_agree(&renders, 0.0);
         means.push(renders[0].film.mean());
     }
@@ -331,8 +292,7 @@ fn hash01(i: u32, salt: u32) -> f32 {
 /// Point lights scattered through a box that straddles the floor: gather points lie inside
 /// the root cluster's box (no finite distance bound there), lights right on top of them
 /// and lights below the surface alike.
-#[test]
-fn gather_points_inside_cluster_boxes() {
+fn gather_points_inside_cluster_boxes(methods: &[&'static Method]) {
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(0.5), Rgb::ZERO);
     floor(&mut b, m);
@@ -350,13 +310,12 @@ fn gather_points_inside_cluster_boxes() {
             .collect(),
         ..Default::default()
     };
-    assert_agree(&render_all(&scene, &set), 1e-9);
+    assert_agree(&render_all(methods, &scene, &set), 1e-9);
 }
 
 /// Light arriving at a grazing angle: a sun 1e-7 rad above the horizon (cosine ~1e-7 at
 /// the floor) and oriented lights whose normals lie almost in their plane.
-#[test]
-fn grazing_light_stays_finite_and_agrees() {
+fn grazing_light_stays_finite_and_agrees(methods: &[&'static Method]) {
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(0.8), Rgb::ZERO);
     floor(&mut b, m);
@@ -379,7 +338,7 @@ fn grazing_light_stays_finite_and_agrees() {
             intensity: Rgb::splat(0.05),
         });
     }
-    let renders = render_all(&scene, &set);
+    let renders = render_all(methods, &scene, &set);
     assert_agree(&renders, 1e-12);
     // Some light does arrive: the grazing terms are small, not zeroed.
     assert!(renders[0].film.mean().x > 0.0);
@@ -387,8 +346,7 @@ fn grazing_light_stays_finite_and_agrees() {
 
 /// Lights that cannot reach the floor: oriented lights above it facing away, point and
 /// oriented lights below it (behind the shading normal), a sun shining from below.
-#[test]
-fn back_facing_and_behind_lights_give_black() {
+fn back_facing_and_behind_lights_give_black(methods: &[&'static Method]) {
     let mut b = SceneBuilder::new();
     let m = b.phong(Rgb::splat(0.5), Rgb::splat(0.4), 20.0);
     floor(&mut b, m);
@@ -418,12 +376,11 @@ fn back_facing_and_behind_lights_give_black() {
             intensity: Rgb::splat(1.0),
         });
     }
-    assert_black_but(&render_all(&scene, &set), Rgb::ZERO);
+    assert_black_but(&render_all(methods, &scene, &set), Rgb::ZERO);
 }
 
 /// Phong exponents 0, 1 and 10⁶ and albedos 0 and 1, side by side on one floor.
-#[test]
-fn phong_exponent_and_albedo_extremes() {
+fn phong_exponent_and_albedo_extremes(methods: &[&'static Method]) {
     let mut b = SceneBuilder::new();
     let strips = [
         b.phong(Rgb::ZERO, Rgb::ONE, 0.0),
@@ -451,26 +408,24 @@ fn phong_exponent_and_albedo_extremes() {
             .collect(),
         ..Default::default()
     };
-    assert_agree(&render_all(&scene, &set), 1e-9);
+    assert_agree(&render_all(methods, &scene, &set), 1e-9);
 }
 
 /// Degenerate triangles and an OBJ without vertex normals, from `scenes/tests/degenerate`.
-#[test]
-fn degenerate_obj_without_normals() {
+fn degenerate_obj_without_normals(methods: &[&'static Method]) {
     let scene = Scene::load(
         &repo().join("scenes/tests/degenerate/scene.toml"),
         &Overrides::default(),
     )
     .expect("scene");
-    let renders = render_all(&scene, &generated(&scene));
+    let renders = render_all(methods, &scene, &generated(&scene));
     assert_agree(&renders, 1e-9);
     assert!(renders[0].film.mean().x > 0.0, "the floor is lit");
 }
 
 /// The camera inside a closed cube (`scenes/tests/camera_inside`): every camera ray hits a
 /// back face and no light leaks in, whatever the method.
-#[test]
-fn camera_inside_geometry_sees_no_leaks() {
+fn camera_inside_geometry_sees_no_leaks(methods: &[&'static Method]) {
     let scene = Scene::load(
         &repo().join("scenes/tests/camera_inside/scene.toml"),
         &Overrides::default(),
@@ -478,5 +433,35 @@ fn camera_inside_geometry_sees_no_leaks() {
     .expect("scene");
     let lights = generated(&scene);
     assert!(!lights.is_empty());
-    assert_black_but(&render_all(&scene, &lights), Rgb::ZERO);
+    assert_black_but(&render_all(methods, &scene, &lights), Rgb::ZERO);
 }
+
+/// Every hard case, each a test over [`solvers`], and [`all`] over any method table.
+macro_rules! cases {
+    ($($name:ident),* $(,)?) => {
+        /// Every hard case rendered with `methods` (brute force among them: the
+        /// reference the others must agree with).
+        pub(crate) fn all(methods: &[&'static Method]) {
+            $( $name(methods); )*
+        }
+
+        mod each {
+            $( #[test] fn $name() { super::$name(super::solvers()); } )*
+        }
+    };
+}
+
+cases!(
+    empty_scene_and_no_lights_render_black,
+    black_scene_terminates_with_zero_estimates,
+    degenerate_light_sets_stay_finite_and_agree,
+    tiny_vpls_summed_do_not_cancel,
+    degenerate_triangles_do_not_break_anything,
+    extreme_scene_scales_render_the_same_image,
+    gather_points_inside_cluster_boxes,
+    grazing_light_stays_finite_and_agrees,
+    back_facing_and_behind_lights_give_black,
+    phong_exponent_and_albedo_extremes,
+    degenerate_obj_without_normals,
+    camera_inside_geometry_sees_no_leaks,
+);

@@ -4,10 +4,9 @@
 //! determinism across thread counts, stats and bad flags.
 
 use crate::common::*;
-use crate::matrix::{assert_unbiased, brute, occluded_box, run, setup, Setup};
+use crate::matrix::{assert_unbiased, brute, occluded_box, run, setup};
 use glam::Vec3;
 use manylight::film::Film;
-use manylight::gather;
 use manylight::light::{LightSet, OmniVpl};
 use manylight::math::Rgb;
 use manylight::solver::importance_cache::{IcSettings, ImportanceCaching};
@@ -29,7 +28,8 @@ fn ic(records: usize, samples: usize, neighbours: usize, power: bool) -> Importa
 /// converges to brute force within the measured standard error.
 #[test]
 fn importance_caching_is_unbiased() {
-    let s = setup(occluded_box(12, 12));
+    let p = setup(occluded_box(12, 12));
+    let s = p.inputs(1);
     assert!(s.lights.len() > 100);
     assert_unbiased(&s, &ic(36, 2, 3, false), 200);
 }
@@ -38,7 +38,8 @@ fn importance_caching_is_unbiased() {
 /// samples uniformly; still unbiased. The power baseline likewise.
 #[test]
 fn no_record_nearby_and_power_baseline_are_unbiased() {
-    let s = setup(occluded_box(10, 10));
+    let p = setup(occluded_box(10, 10));
+    let s = p.inputs(1);
     assert_unbiased(&s, &ic(1, 2, 1, false), 150);
     assert_unbiased(&s, &ic(36, 2, 3, true), 150);
 }
@@ -74,7 +75,6 @@ fn all_occluded_records_are_exact_with_two_like_lights() {
         vpl(0, 0, 1),
     );
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let gather = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = LightSet {
         omni: vec![
             OmniVpl {
@@ -85,12 +85,7 @@ fn all_occluded_records_are_exact_with_two_like_lights() {
         ],
         ..Default::default()
     };
-    let s = Setup {
-        scene,
-        vis,
-        gather,
-        lights,
-    };
+    let s = inputs(&scene, vis.as_ref(), lights, 1, 1);
     let reference = brute(&s);
     let (f, stats) = run(&s, &ic(64, 1, 4, false), 5);
     assert!(stats.extra["records_all_occluded"].as_u64() > Some(0));
@@ -198,7 +193,8 @@ fn bad_importance_caching_flags_are_usage_errors() {
 /// With at least as many samples as lights the gather points take the exact sum.
 #[test]
 fn as_many_samples_as_lights_is_the_exact_sum() {
-    let s = setup(occluded_box(8, 8));
+    let p = setup(occluded_box(8, 8));
+    let s = p.inputs(1);
     let n = s.lights.len();
     let reference = brute(&s);
     let (f, stats) = run(&s, &ic(16, n, 4, false), 3);

@@ -2,15 +2,14 @@
 //! threshold, determinism.
 
 use crate::common::*;
-use indicatif::ProgressBar;
 use manylight::film::metrics;
 use manylight::light::tree::{LightNode, LightTree};
 use manylight::light::{self, LightSet};
-use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::brute::BruteForce;
 use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::Method;
+use manylight::solver::Solved;
 use manylight::visibility;
 
 pub(crate) fn check_tree(
@@ -164,18 +163,13 @@ fn render(
     error: f32,
 ) -> (manylight::film::Film, manylight::solver::SolverStats) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = manylight::gather::trace(scene, vis.as_ref(), 1, 1);
+    let i = inputs(scene, vis.as_ref(), set.clone(), 1, 1);
     // Lightcuts' knob is its error threshold (brute force's does not touch its settings).
     let mut settings = (method.defaults)();
     settings.set_knob(f64::from(error));
-    let (f, s, _) = solve(
-        scene,
-        &g,
-        set,
-        vis.as_ref(),
-        settings.as_ref(),
-        &ProgressBar::hidden(),
-    );
+    let Solved {
+        film: f, stats: s, ..
+    } = solve(&i, settings.as_ref());
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
     (f, s)
 }
@@ -224,19 +218,19 @@ fn lightcuts_converges_to_brute_force() {
 fn small_light_sets_are_summed_exactly() {
     let (scene, set) = cornell_lights(200, 2, 16);
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let g = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
-    let pb = ProgressBar::hidden();
-    let (exact, _, _) = solve(&scene, &g, &set, vis.as_ref(), &BruteForce::default(), &pb);
+    let n = set.len();
+    let i = inputs(&scene, vis.as_ref(), set, 1, 1);
+    let exact = solve(&i, &BruteForce::default()).film;
     let lc = LightcutsSettings::default();
-    assert!(set.len() <= lc.exact_below as usize);
-    let (f, stats, _) = solve(&scene, &g, &set, vis.as_ref(), &lc, &pb);
+    assert!(n <= lc.exact_below as usize);
+    let Solved { film: f, stats, .. } = solve(&i, &lc);
     assert_eq!(f.pixels, exact.pixels);
     assert_eq!(stats.extra["exact_fallback"], true);
     let cut = LightcutsSettings {
         exact_below: 0,
         ..Default::default()
     };
-    let (f, stats, _) = solve(&scene, &g, &set, vis.as_ref(), &cut, &pb);
+    let Solved { film: f, stats, .. } = solve(&i, &cut);
     assert_ne!(f.pixels, exact.pixels);
     assert!(stats.extra.get("exact_fallback").is_none());
 }

@@ -6,15 +6,14 @@ use crate::common::*;
 use glam::Vec3;
 use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
-use manylight::gather::{self, GatherBuffer};
-use manylight::light::{self, LightSet, OmniVpl};
+use manylight::light::{LightSet, OmniVpl};
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
+use manylight::solver::cut::spot::SpotMode;
 use manylight::solver::lightslice::{LightSlice, LightSliceSettings};
 use manylight::solver::mrcs::{Mrcs, MrcsSettings};
-use manylight::solver::{Frame, Settings, Solver, SolverStats};
-use manylight::visibility::{self, Visibility};
+use manylight::solver::{Frame, Inputs, Settings, Solver, SolverStats};
+use manylight::visibility;
 
 /// A closed box with an area light, a floating occluder (so visibility matters), a point
 /// light and a directional light (the latter can never enter: its column is zero).
@@ -37,36 +36,18 @@ pub(crate) fn occluded_box(w: usize, h: usize) -> Scene {
     )
 }
 
-pub(crate) struct Setup {
-    pub scene: Scene,
-    pub vis: Box<dyn Visibility>,
-    pub gather: GatherBuffer,
-    pub lights: LightSet,
+/// The inputs of `scene` on the fast backend with its generated VPLs, one gather point
+/// per pixel (seed 1).
+pub(crate) fn setup(scene: Scene) -> Prepared {
+    Prepared::new(scene)
 }
 
-pub(crate) fn setup(scene: Scene) -> Setup {
-    let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let (lights, _) = light::generate(&scene, vis.as_ref());
-    let gather = gather::trace(&scene, vis.as_ref(), 1, 1);
-    Setup {
-        scene,
-        vis,
-        gather,
-        lights,
-    }
-}
-
-pub(crate) fn run(s: &Setup, solver: &dyn Solver, seed: u64) -> (Film, SolverStats) {
+/// `solver` over `s` with `seed` (no spot lights in these scenes: the solver alone).
+pub(crate) fn run(s: &Inputs<'_>, solver: &dyn Solver, seed: u64) -> (Film, SolverStats) {
     let pb = ProgressBar::hidden();
     let frame = Frame {
-        scene: &s.scene,
-        gather: &s.gather,
-        lights: &s.lights,
-        vis: s.vis.as_ref(),
         seed,
-        region: None,
-        light_trees: None,
-        progress: &pb,
+        ..s.frame(SpotMode::Exact, None, &pb)
     };
     let mut film = Film::new(s.gather.width, s.gather.height);
     let stats = solver.render(&frame, &mut film);
@@ -79,7 +60,7 @@ pub(crate) fn run(s: &Setup, solver: &dyn Solver, seed: u64) -> (Film, SolverSta
     (film, stats)
 }
 
-pub(crate) fn brute(s: &Setup) -> Film {
+pub(crate) fn brute(s: &Inputs<'_>) -> Film {
     run(s, &manylight::solver::brute::BruteForce::default(), 1).0
 }
 
@@ -93,7 +74,7 @@ fn total(f: &Film) -> f64 {
 /// Over `runs` seeds: the mean image total against brute force, with a tolerance of
 /// 4.5 standard errors measured from the runs themselves; per pixel, at most 2% of the
 /// pixels further than 4.5 standard errors from brute force.
-pub(crate) fn assert_unbiased(s: &Setup, solver: &dyn Solver, runs: u64) {
+pub(crate) fn assert_unbiased(s: &Inputs<'_>, solver: &dyn Solver, runs: u64) {
     let reference = brute(s);
     let b = total(&reference);
     let n = reference.pixels.len();
@@ -148,7 +129,8 @@ pub(crate) fn assert_unbiased(s: &Setup, solver: &dyn Solver, runs: u64) {
 /// brute force within the measured standard error.
 #[test]
 fn mrcs_is_unbiased() {
-    let s = setup(occluded_box(16, 16));
+    let p = setup(occluded_box(16, 16));
+    let s = p.inputs(1);
     assert!(s.lights.len() > 100);
     let solver = Mrcs {
         settings: MrcsSettings {
@@ -163,7 +145,8 @@ fn mrcs_is_unbiased() {
 /// LightSlice with a slice per gather point: unbiased likewise.
 #[test]
 fn lightslice_is_unbiased() {
-    let s = setup(occluded_box(12, 12));
+    let p = setup(occluded_box(12, 12));
+    let s = p.inputs(1);
     let solver = LightSlice {
         settings: LightSliceSettings {
             slices: 1000,
@@ -176,7 +159,7 @@ fn lightslice_is_unbiased() {
     assert_unbiased(&s, &solver, 200);
 }
 
-fn assert_matches_brute(s: &Setup, solver: &dyn Solver) {
+fn assert_matches_brute(s: &Inputs<'_>, solver: &dyn Solver) {
     let reference = brute(s);
     let (f, stats) = run(s, solver, 7);
     for (a, b) in f.pixels.iter().zip(&reference.pixels) {
@@ -196,7 +179,8 @@ fn assert_matches_brute(s: &Setup, solver: &dyn Solver) {
 /// (weight exactly 1): brute force up to f64 summation order.
 #[test]
 fn full_column_budget_equals_brute_force() {
-    let s = setup(occluded_box(16, 12));
+    let p = setup(occluded_box(16, 12));
+    let s = p.inputs(1);
     let mrcs = Mrcs {
         settings: MrcsSettings {
             rows: 1000,
@@ -229,7 +213,6 @@ fn all_zero_matrix_renders_black() {
         vpl(0, 0, 1),
     );
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-    let gather = gather::trace(&scene, vis.as_ref(), 1, 1);
     let lights = LightSet {
         omni: (0..50)
             .map(|i| OmniVpl {
@@ -239,12 +222,7 @@ fn all_zero_matrix_renders_black() {
             .collect(),
         ..Default::default()
     };
-    let s = Setup {
-        scene,
-        vis,
-        gather,
-        lights,
-    };
+    let s = inputs(&scene, vis.as_ref(), lights, 1, 1);
     for solver in [
         &Mrcs::default() as &dyn Solver,
         &LightSlice::default() as &dyn Solver,
@@ -268,7 +246,8 @@ fn error_falls_with_the_column_budget() {
         ..Default::default()
     };
     let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
-    let s = setup(scene);
+    let p = setup(scene);
+    let s = p.inputs(1);
     let reference = brute(&s);
     for kind in [&MRCS, &LIGHTSLICE] {
         let mut errors = Vec::new();
@@ -282,14 +261,7 @@ fn error_falls_with_the_column_budget() {
                 _ => (kind.defaults)(),
             };
             settings.set_knob(columns as f64);
-            let (f, _, _) = solve(
-                &s.scene,
-                &s.gather,
-                &s.lights,
-                s.vis.as_ref(),
-                settings.as_ref(),
-                &ProgressBar::hidden(),
-            );
+            let f = solve(&s, settings.as_ref()).film;
             let m = metrics::diff(&f, &reference).expect("same size");
             eprintln!(
                 "{kind} columns {columns}: mean rel error {:.4}",

@@ -5,16 +5,13 @@
 
 use crate::common::*;
 use crate::common::{manylight, scratch};
-use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
-use manylight::gather::{self, GatherBuffer};
 use manylight::light::{self, LightSet};
-use manylight::render::solve;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::brute::BruteForce;
 use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::mdlc::MdlcSettings;
-use manylight::solver::{Settings, SolverStats};
+use manylight::solver::{Inputs, Settings, Solved, SolverStats};
 use manylight::visibility::{self, Visibility};
 
 /// The Cornell box at `w`², with a thin lens (depth of field) and `vpls` VPLs.
@@ -33,15 +30,11 @@ fn dof_cornell(w: usize, vpls: usize) -> (Scene, Box<dyn Visibility>, LightSet) 
     (scene, vis, set)
 }
 
-fn run(
-    scene: &Scene,
-    vis: &dyn Visibility,
-    g: &GatherBuffer,
-    set: &LightSet,
-    settings: &dyn Settings,
-) -> (Film, SolverStats) {
+fn run(inputs: &Inputs<'_>, settings: &dyn Settings) -> (Film, SolverStats) {
     let method = settings.method();
-    let (f, s, _) = solve(scene, g, set, vis, settings, &ProgressBar::hidden());
+    let Solved {
+        film: f, stats: s, ..
+    } = solve(inputs, settings);
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
     assert!(
         f.pixels.iter().all(|p| p.min_element() >= 0.0),
@@ -63,11 +56,11 @@ fn mdlc(error: f32, max_cut: u32) -> MdlcSettings {
 #[test]
 fn mdlc_converges_to_brute_force() {
     let (scene, vis, set) = dof_cornell(12, 300);
-    let g = gather::trace(&scene, vis.as_ref(), 4, 7);
-    let (reference, _) = run(&scene, vis.as_ref(), &g, &set, (BRUTE.defaults)().as_ref());
+    let g = inputs(&scene, vis.as_ref(), set, 4, 7);
+    let (reference, _) = run(&g, (BRUTE.defaults)().as_ref());
     let mut errors = Vec::new();
     for (error, cap) in [(0.02, 4000), (0.002, 100_000), (1e-6, u32::MAX)] {
-        let (img, stats) = run(&scene, vis.as_ref(), &g, &set, &mdlc(error, cap));
+        let (img, stats) = run(&g, &mdlc(error, cap));
         let m = metrics::diff(&img, &reference).expect("same size");
         eprintln!(
             "error {error}: mean rel {:.6} max {:.6} cut {} rays {}",
@@ -89,11 +82,11 @@ fn mdlc_converges_to_brute_force() {
 #[test]
 fn mdlc_agrees_with_per_sample_lightcuts_at_fewer_rays() {
     let (scene, vis, set) = dof_cornell(16, 1000);
-    let g = gather::trace(&scene, vis.as_ref(), 16, 3);
-    let (brute, _) = run(&scene, vis.as_ref(), &g, &set, &BruteForce::default());
+    let g = inputs(&scene, vis.as_ref(), set, 16, 3);
+    let (brute, _) = run(&g, &BruteForce::default());
     let lc_settings = LightcutsSettings::default();
-    let (lc, lcs) = run(&scene, vis.as_ref(), &g, &set, &lc_settings);
-    let (md, mds) = run(&scene, vis.as_ref(), &g, &set, &MdlcSettings::default());
+    let (lc, lcs) = run(&g, &lc_settings);
+    let (md, mds) = run(&g, &MdlcSettings::default());
     let e = |a: &Film, b: &Film| metrics::diff(a, b).expect("size").mean_rel_error;
     let (e_lc, e_md, e_both) = (e(&lc, &brute), e(&md, &brute), e(&md, &lc));
     eprintln!(
@@ -111,7 +104,7 @@ fn mdlc_agrees_with_per_sample_lightcuts_at_fewer_rays() {
         lcs.shadow_rays
     );
     let x = |k: &str| mds.extra[k].as_f64().expect(k);
-    let total = (g.points.len() * set.len()) as f64 / g.pixels() as f64;
+    let total = (g.gather.points.len() * g.lights.len()) as f64 / g.gather.pixels() as f64;
     assert!((x("avg_total_pairs") - total).abs() <= 1e-9 * total);
     assert!((x("cut_fraction") - x("avg_cut_size") / total).abs() < 1e-9);
     assert!(
@@ -126,7 +119,7 @@ fn mdlc_agrees_with_per_sample_lightcuts_at_fewer_rays() {
         pair_representatives: false,
         ..Default::default()
     };
-    let (mp, _) = run(&scene, vis.as_ref(), &g, &set, &plain);
+    let (mp, _) = run(&g, &plain);
     eprintln!(
         "one representative per gather cluster: {:.4}",
         e(&mp, &brute)

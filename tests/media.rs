@@ -7,12 +7,10 @@
 use crate::common::*;
 use crate::common::{manylight, scratch};
 use glam::{DVec3, Vec3};
-use indicatif::ProgressBar;
 use manylight::film::metrics;
 use manylight::gather;
 use manylight::light;
 use manylight::math::{luminance, Rgb};
-use manylight::render::solve;
 use manylight::scene::{Medium, Overrides, Scene};
 use manylight::solver::Method;
 use manylight::visibility;
@@ -67,16 +65,7 @@ fn render(
 ) -> (manylight::film::Film, gather::GatherBuffer) {
     let vis = visibility::build(backend, scene.geometry()).expect("backend");
     let (lights, _) = light::generate(scene, vis.as_ref());
-    let g = gather::trace(scene, vis.as_ref(), 1, 1);
-    let (film, _, _) = solve(
-        scene,
-        &g,
-        &lights,
-        vis.as_ref(),
-        (kind.defaults)().as_ref(),
-        &ProgressBar::hidden(),
-    );
-    (film, g)
+    solve_defaults(scene, vis.as_ref(), &lights, kind, 1, 1)
 }
 
 /// One point light in fog over a floor: every pixel of every solver (on every backend for
@@ -285,17 +274,12 @@ fn fog_box_lightcuts_against_brute_force() {
     let (lights, stats) = light::generate(&scene, vis.as_ref());
     assert!(stats.medium > 0, "no medium VPLs");
     assert_eq!(lights.omni.len(), stats.medium);
-    let g = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
+    let i = inputs(&scene, vis.as_ref(), lights, 1, scene.vpl.seed);
+    let g = &i.gather;
     assert!(g.volume_points() > 3 * g.pixels(), "{}", g.volume_points());
     let run = |kind: &'static Method| {
-        solve(
-            &scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            (kind.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        )
+        let r = solve(&i, (kind.defaults)().as_ref());
+        (r.film, r.stats, r.time_s)
     };
     let (reference, bs, bt) = run(&BRUTE);
     let ref_mean = luminance(reference.mean().as_vec3());
@@ -340,23 +324,13 @@ fn zero_medium_equals_no_medium() {
     let (l_fog, _) = light::generate(&fog, vis.as_ref());
     let (l_plain, _) = light::generate(&plain, vis.as_ref());
     assert_eq!(l_fog, l_plain);
-    let g_fog = gather::trace(&fog, vis.as_ref(), 1, 1);
-    let g_plain = gather::trace(&plain, vis.as_ref(), 1, 1);
-    assert_eq!(g_fog.volume_points(), 0);
-    assert_eq!(g_fog.points.len(), g_plain.points.len());
+    let i_fog = inputs(&fog, vis.as_ref(), l_plain.clone(), 1, 1);
+    let i_plain = inputs(&plain, vis.as_ref(), l_plain, 1, 1);
+    assert_eq!(i_fog.gather.volume_points(), 0);
+    assert_eq!(i_fog.gather.points.len(), i_plain.gather.points.len());
     for kind in [&BRUTE, &LIGHTCUTS] {
-        let img = |s: &Scene, g: &gather::GatherBuffer| {
-            solve(
-                s,
-                g,
-                &l_plain,
-                vis.as_ref(),
-                (kind.defaults)().as_ref(),
-                &ProgressBar::hidden(),
-            )
-            .0
-        };
-        let (a, b) = (img(&fog, &g_fog), img(&plain, &g_plain));
+        let img = |i: &manylight::solver::Inputs<'_>| solve(i, (kind.defaults)().as_ref()).film;
+        let (a, b) = (img(&i_fog), img(&i_plain));
         let m = metrics::diff(&a, &b).expect("same size");
         assert!(m.max_rel_error < 1e-5, "{kind}: {}", m.max_rel_error);
     }
@@ -433,15 +407,9 @@ fn fog_is_bit_identical_across_thread_counts() {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let a = crate::common::same_on_one_and_two_threads("fog", || {
         let (lights, _) = light::generate(&scene, vis.as_ref());
-        let g = gather::trace(&scene, vis.as_ref(), 1, 1);
-        let (film, _, _) = solve(
-            &scene,
-            &g,
-            &lights,
-            vis.as_ref(),
-            (LIGHTCUTS.defaults)().as_ref(),
-            &ProgressBar::hidden(),
-        );
+        let i = inputs(&scene, vis.as_ref(), lights, 1, 1);
+        let film = solve(&i, (LIGHTCUTS.defaults)().as_ref()).film;
+        let (g, lights) = (&i.gather, i.lights.clone());
         let pts: Vec<[f32; 4]> = g
             .points
             .iter()

@@ -9,28 +9,39 @@ use indicatif::ProgressBar;
 use manylight::film::Film;
 use manylight::math::Rgb;
 use manylight::solver::brute::BruteForce;
-use manylight::solver::method::{self, args};
+use manylight::solver::method::args;
 use manylight::solver::{
-    Apply, Flags, Frame, Knob, Method, MethodParser, Settings, Solver, SolverStats, Table, METHODS,
+    Apply, Contender, Flags, Frame, Grows, Knob, Method, MethodParser, Settings, Solver,
+    SolverStats, Table, METHODS,
 };
 
+/// Every method of the table: no flags parse to its defaults (clap's defaults are read
+/// from the settings' own), its knob accepts its sweep values, its contenders are its own
+/// settings, and its tolerance is a real bound; names are unique.
 #[test]
-fn every_method_round_trips_its_settings_through_json() {
+fn every_method_parses_no_flags_to_its_defaults() {
+    let matches = manylight::solver::TABLE
+        .augment(Command::new("x"))
+        .try_get_matches_from(["x"])
+        .expect("no flags parse");
     for m in METHODS {
-        let s = (m.defaults)();
-        assert_eq!(s.method(), *m, "{m}: defaults name another method");
-        let json = s.to_json();
-        let back = (m.from_json)(json.clone()).unwrap_or_else(|e| panic!("{m}: {e}"));
-        assert_eq!(back.to_json(), json, "{m}");
-        // An unknown key is an error, not ignored.
-        let mut bad = json.clone();
-        if let Some(o) = bad.as_object_mut() {
-            o.insert("no_such_setting".into(), 1.into());
-        }
-        assert!((m.from_json)(bad).is_err(), "{m}: unknown key accepted");
+        let defaults = (m.defaults)();
+        assert_eq!(defaults.method(), *m, "{m}: defaults name another method");
+        let parsed = manylight::solver::TABLE
+            .settings(&matches, m)
+            .unwrap_or_else(|e| panic!("{m}: {e}"));
+        assert_eq!(
+            parsed.to_json(),
+            defaults.to_json(),
+            "{m}: flag defaults differ"
+        );
         if let Some(k) = &m.knob {
             assert!(k.defaults.iter().all(|&v| (k.valid)(v)), "{m}");
         }
+        for c in m.contenders {
+            assert_eq!((c.settings)().method(), *m, "{m} {}", c.variant);
+        }
+        assert!(m.tolerance > 0.0 && m.tolerance < 1.0, "{m}");
     }
     let names = manylight::solver::TABLE.names();
     for (i, n) in names.iter().enumerate() {
@@ -69,7 +80,16 @@ static TOY: Method = Method {
         }
         Ok(Box::new(Toy { gain: a.toy_gain }))
     },
-    from_json: method::from_json::<Toy>,
+    tolerance: 1e-6,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 5000,
+        spp: 1,
+        grows: Grows::Spp,
+        clamp: None,
+        guess: 1.0,
+        settings: || Box::new(Toy { gain: 1.0 }),
+    }],
     knob: Some(Knob {
         name: "gain",
         flags: &["toy-gain"],
@@ -148,7 +168,7 @@ fn a_method_added_by_a_table_line_parses_renders_and_sweeps() {
         vpl(200, 1, 3),
     );
     let p = Prepared::new(scene);
-    let g = p.gather(1);
+    let g = p.inputs(1);
     let pb = ProgressBar::hidden();
     let brute = p.exact(&g);
     let toy = p.solve(&g, settings.as_ref());
@@ -160,15 +180,12 @@ fn a_method_added_by_a_table_line_parses_renders_and_sweeps() {
     // The sweep visits its knob's values.
     let runs = manylight::sweep::plan(&[&TOY], &[]).expect("plan");
     assert_eq!(runs.len(), 2);
-    let inputs = manylight::sweep::Inputs {
-        scene: &p.scene,
-        gather: &g,
-        lights: &p.lights,
-        vis: p.vis.as_ref(),
+    let shared = manylight::sweep::Shared {
+        inputs: &g,
         settings: &[],
     };
     let out = manylight::sweep::execute(
-        &inputs,
+        &shared,
         &runs,
         Some(brute.clone()),
         1,
@@ -185,4 +202,19 @@ fn a_method_added_by_a_table_line_parses_renders_and_sweeps() {
     // Gains 0.5 and 2 are 50% and 100% off wherever the image is lit.
     assert!(errors[0] > 0.3 && errors[0] <= 0.5 + 1e-6, "{errors:?}");
     assert!(errors[1] > 0.6 && errors[1] <= 1.0 + 1e-6, "{errors:?}");
+}
+
+/// The toy's table line is all the hard cases and the equal-time benchmark need: it is
+/// judged by its own tolerance against brute force, and its contender grows its spp.
+#[test]
+fn a_method_added_by_a_table_line_survives_the_hard_cases_and_plans_equal_time() {
+    crate::hard_cases::all(TOY_TABLE);
+    let entry = manylight::bench::equal_time::Entry::Method(&TOY, &TOY.contenders[0]);
+    assert_eq!(entry.label(), "toy");
+    let plan = entry.plan(3.0);
+    assert_eq!((plan.spp, plan.vpls), (3, 5000));
+    assert_eq!(
+        plan.settings.map(|s| s.to_json()),
+        Some(serde_json::json!({ "gain": 1.0 }))
+    );
 }

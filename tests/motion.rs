@@ -168,18 +168,15 @@ fn backends_agree_on_moving_geometry() {
     }
 }
 
-fn config(method: &'static Method, backend: BackendKind, spp: usize) -> RenderConfig {
-    RenderConfig {
-        settings: (method.defaults)(),
-        spot: None,
-        backend,
-        spp,
-        load_vpls: None,
-        load_prep: None,
-        region: None,
-        target_error: None,
-        aovs: Vec::new(),
-    }
+fn config(
+    scene: &Scene,
+    method: &'static Method,
+    backend: BackendKind,
+    spp: usize,
+) -> RenderConfig {
+    let mut c = RenderConfig::new(scene, (method.defaults)(), backend);
+    c.inputs.spp = spp;
+    c
 }
 
 fn run(scene: &Scene, cfg: &RenderConfig) -> RenderOutput {
@@ -242,8 +239,8 @@ fn sliding_occluder_blocks_its_fraction_of_the_shutter() {
         r.at(-r.origin.y / r.dir.y)
     };
     for backend in backends() {
-        let base = run(&open, &config(&BRUTE, backend, spp)).film;
-        let out = run(&moving, &config(&BRUTE, backend, spp));
+        let base = run(&open, &config(&open, &BRUTE, backend, spp)).film;
+        let out = run(&moving, &config(&moving, &BRUTE, backend, spp));
         assert_eq!(out.effects, ["antialiasing", "motion_blur"]);
         assert_eq!(out.time_samples, out.gather_points);
         assert!(out.gather_points > w * h * spp / 2);
@@ -307,8 +304,8 @@ fn lightcuts_matches_brute_force_under_motion_blur() {
         let mut errs = Vec::new();
         for name in ["cornell_mcguire", "cornell_motion"] {
             let scene = cornell(name, size, vpls);
-            let b = run(&scene, &config(&BRUTE, fast_backend(), spp));
-            let l = run(&scene, &config(method, fast_backend(), spp));
+            let b = run(&scene, &config(&scene, &BRUTE, fast_backend(), spp));
+            let l = run(&scene, &config(&scene, method, fast_backend(), spp));
             let e = mean_rel_error(&l.film, &b.film);
             eprintln!(
                 "{name}: {method} vs brute mean relative error {e:.4}, effects {:?}, {} vs {} shadow rays",
@@ -333,7 +330,7 @@ fn lightcuts_matches_brute_force_under_motion_blur() {
 fn motion_blur_averages_the_open_and_close_images() {
     let (size, spp) = (16, 16);
     let scene = cornell("cornell_motion", size, 400);
-    let cfg = config(&BRUTE, fast_backend(), spp);
+    let cfg = config(&scene, &BRUTE, fast_backend(), spp);
     let blurred = run(&scene, &cfg).film;
     // The same box frozen at shutter open and at close (all time steps = one of the ends).
     let freeze = |k: usize| {

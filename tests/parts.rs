@@ -10,13 +10,12 @@ use indicatif::ProgressBar;
 use manylight::film::{
     read_exr, read_exr_metadata, write_exr, write_exr_image, ExrImage, Film, Window,
 };
-use manylight::gather;
 use manylight::part::{partition, Region};
-use manylight::render::{self, solve_region};
+use manylight::render::RenderConfig;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightslice::LightSliceSettings;
 use manylight::solver::mrcs::MrcsSettings;
-use manylight::solver::{Method, Settings};
+use manylight::solver::{Backend, Method, Prepare, Settings};
 
 /// The method's settings, smaller for the matrix methods.
 fn small_settings(method: &'static Method) -> Box<dyn Settings> {
@@ -54,33 +53,25 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
         cos_inner: 0.9,
         cos_outer: 0.8,
     });
-    let vis = render::build_backend(&scene, fast_backend()).expect("backend");
-    let (lights, _) = render::lights_for(&scene, vis.as_ref(), None).expect("lights");
     let pb = ProgressBar::hidden();
     for spp in [1, 4] {
-        let g = gather::trace(&scene, vis.as_ref(), spp, scene.vpl.seed);
+        let mut how = Prepare::new(&scene);
+        how.spp = spp;
+        let i = manylight::solver::prepare(&scene, Backend::Build(fast_backend()), how)
+            .expect("inputs");
         for &method in manylight::solver::METHODS {
             let settings = small_settings(method);
             let solve = |region: Option<Region>| {
-                solve_region(
-                    &scene,
-                    &g,
-                    &lights,
-                    vis.as_ref(),
-                    settings.as_ref(),
-                    settings.default_spot(),
-                    region,
-                    None,
-                    &pb,
-                )
+                let s = manylight::solver::solve(&i, settings.as_ref(), region, &pb);
+                (s.film, s.stats)
             };
-            let (full, full_stats, _) = solve(None);
+            let (full, full_stats) = solve(None);
             assert!(full.mean().length() > 0.0, "{method}: black image");
             for n in [1, 3, 4] {
                 let mut merged = Film::new(full.width, full.height);
                 for k in 0..n {
                     let r = partition(full.width, full.height, k, n);
-                    let (part, stats, _) = solve(Some(r));
+                    let (part, stats) = solve(Some(r));
                     assert_eq!((part.width, part.height), (r.width(), r.height()));
                     for y in 0..r.height() {
                         let dst = (r.y0 + y) * full.width;
@@ -278,17 +269,9 @@ fn estimate_measures_a_part_for_every_solver() {
     };
     let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
     for &method in manylight::solver::METHODS {
-        let cfg = render::RenderConfig {
-            settings: small_settings(method),
-            spot: None,
-            backend: fast_backend(),
-            spp: 1,
-            load_vpls: None,
-            load_prep: None,
-            region: Some(partition(24, 40, 1, 2)),
-            target_error: None,
-            aovs: Vec::new(),
-        };
+        let mut cfg = RenderConfig::new(&scene, small_settings(method), fast_backend());
+        cfg.inputs.spp = 1;
+        cfg.region = Some(partition(24, 40, 1, 2));
         let e = manylight::estimate::measure(&scene, &cfg, 0.25).expect(method.name);
         // Rows 20..40: 16 rows from row 20 (row 16, the multiple of 16 below the middle,
         // lies outside the part).
@@ -296,7 +279,7 @@ fn estimate_measures_a_part_for_every_solver() {
         assert_eq!((e.pixels, e.pilot.pixels), (24 * 20, 24 * 16));
         assert_eq!(
             e.memory_bytes,
-            render::memory_estimate(&scene, &cfg).total(),
+            cfg.memory_estimate(&scene).total(),
             "{}",
             method.name
         );

@@ -1002,8 +1002,8 @@ fn two_sided_area_lights_emit_from_both_faces() {
             ("0 0 -0.9", "0 1 0"),
             "",
         ));
-        let g = p.gather(1);
-        let centre = g.emitted[8 * 16 + 8];
+        let g = p.inputs(1);
+        let centre = g.gather.emitted[8 * 16 + 8];
         assert_eq!(
             centre,
             Vec3::splat(if two { 2.0 } else { 0.0 }),
@@ -1028,7 +1028,7 @@ fn two_sided_area_lights_emit_from_both_faces() {
         s.vpl.count = 20_000;
         s.vpl.max_bounces = 0;
         let p = crate::common::Prepared::new(s);
-        let f = p.exact(&p.gather(1));
+        let f = p.exact(&p.inputs(1));
         let mean = |rows: std::ops::Range<usize>| {
             let n = rows.len() * 16;
             rows.flat_map(|y| (0..16).map(move |x| y * 16 + x))

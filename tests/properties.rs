@@ -6,7 +6,6 @@
 use crate::common::*;
 use crate::lightcuts::check_tree;
 use glam::Vec3;
-use indicatif::ProgressBar;
 use manylight::film::metrics;
 use manylight::gather::GatherPoint;
 use manylight::light::shading::ShadeCtx;
@@ -14,7 +13,6 @@ use manylight::light::tree::{LightNode, LightTree};
 use manylight::light::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
 use manylight::math::Aabb;
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::{Bsdf, Medium};
 use manylight::solver::brute::BruteForce;
 use manylight::solver::cut::bounds::{directional_cluster_bound, point_cluster_bound, BoundCtx};
@@ -235,10 +233,8 @@ proptest! {
         let scene = b.build(camera(Vec3::new(0.5, 3.0, 4.0), Vec3::ZERO, 12, 8), vpl(0, 0, seed));
         let set = LightSet { oriented: lights, ..Default::default() };
         let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
-        let g = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
-        let render = |settings: &dyn Settings| {
-            solve(&scene, &g, &set, vis.as_ref(), settings, &ProgressBar::hidden()).0
-        };
+        let i = inputs(&scene, vis.as_ref(), set, 1, 1);
+        let render = |settings: &dyn Settings| solve(&i, settings).film;
         let reference = render(&BruteForce::default());
         let exact = render(&LightcutsSettings { error: 0.0, max_cut: 1 << 20, ..Default::default() });
         let m = metrics::diff(&exact, &reference).expect("same size");

@@ -7,40 +7,34 @@ use crate::common::*;
 use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
-use manylight::gather::{self, GatherBuffer};
-use manylight::light::LightSet;
 use manylight::part::{partition, Region};
-use manylight::render::{self, solve_region};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
 use manylight::solver::lightcuts::LightcutsSettings;
-use manylight::solver::{Settings, SolverStats};
-use manylight::visibility::Visibility;
+use manylight::solver::{Inputs, Settings, Solved, SolverStats};
 
-struct Setup {
-    scene: Scene,
-    vis: Box<dyn Visibility>,
-    lights: LightSet,
-    gather: GatherBuffer,
-}
-
-fn setup(w: usize, vpls: usize, spp: usize) -> Setup {
+/// The Cornell box at `w`² with about `vpls` VPLs.
+fn setup(w: usize, vpls: usize) -> Prepared {
     let ov = Overrides {
         width: Some(w),
         height: Some(w),
         vpls: Some(vpls),
         ..Default::default()
     };
-    let scene = Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene");
-    let vis = render::build_backend(&scene, fast_backend()).expect("backend");
-    let (lights, _) = render::lights_for(&scene, vis.as_ref(), None).expect("lights");
-    let gather = gather::trace(&scene, vis.as_ref(), spp, scene.vpl.seed);
-    Setup {
-        scene,
-        vis,
-        lights,
-        gather,
-    }
+    Prepared::new(
+        Scene::load(&repo().join("scenes/cornell_mcguire/scene.toml"), &ov).expect("scene"),
+    )
+}
+
+/// `p`'s inputs at `spp`, the camera samples drawn from the scene's seed.
+fn at_spp(p: &Prepared, spp: usize) -> Inputs<'_> {
+    inputs(
+        &p.scene,
+        p.vis.as_ref(),
+        p.lights.clone(),
+        spp,
+        p.scene.vpl.seed,
+    )
 }
 
 fn recon_settings(r: Option<ReconstructSettings>) -> LightcutsSettings {
@@ -50,19 +44,11 @@ fn recon_settings(r: Option<ReconstructSettings>) -> LightcutsSettings {
     }
 }
 
-fn run(s: &Setup, settings: &dyn Settings, region: Option<Region>) -> (Film, SolverStats) {
+fn run(s: &Inputs<'_>, settings: &dyn Settings, region: Option<Region>) -> (Film, SolverStats) {
     let method = settings.method();
-    let (f, st, _) = solve_region(
-        &s.scene,
-        &s.gather,
-        &s.lights,
-        s.vis.as_ref(),
-        settings,
-        settings.default_spot(),
-        region,
-        None,
-        &ProgressBar::hidden(),
-    );
+    let Solved {
+        film: f, stats: st, ..
+    } = manylight::solver::solve(s, settings, region, &ProgressBar::hidden());
     assert_eq!(f.count_nonfinite(), 0, "{method}: non-finite pixels");
     assert!(f.pixels.iter().all(|p| p.min_element() >= 0.0), "negative");
     (f, st)
@@ -75,7 +61,8 @@ fn run(s: &Setup, settings: &dyn Settings, region: Option<Region>) -> (Film, Sol
 /// the default reach 3, where most blocks end small; 1.6× at 64² and 1.7× at 128²).
 #[test]
 fn reconstruction_is_close_to_full_cuts_and_brute_force_with_fewer_rays() {
-    let s = setup(32, 1_500, 16);
+    let p = setup(32, 1_500);
+    let s = at_spp(&p, 16);
     let (brute, brute_stats) = run(&s, &manylight::solver::brute::BruteForce::default(), None);
     let (full, full_stats) = run(&s, &recon_settings(None), None);
     let (rec, rec_stats) = run(
@@ -133,7 +120,8 @@ fn reconstruction_is_close_to_full_cuts_and_brute_force_with_fewer_rays() {
 /// `--part` parts (the samples do not depend on how the image is split).
 #[test]
 fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
-    let s = setup(23, 500, 4);
+    let p = setup(23, 500);
+    let s = at_spp(&p, 4);
     let mut settings = recon_settings(Some(ReconstructSettings {
         spacing: 4,
         ..Default::default()
@@ -258,7 +246,8 @@ fn reconstruct_flags_and_stats() {
 /// shadow: 83%), mean within 1.5% (0.5%, 0.8%).
 #[test]
 fn reconstruction_does_not_interpolate_across_the_slot_above_the_light_panel() {
-    let s = setup(64, 2_000, 1);
+    let p = setup(64, 2_000);
+    let s = at_spp(&p, 1);
     let (full, _) = run(&s, &recon_settings(None), None);
     for (reach, max) in [(4.0, 0.2), (8.0, 1.0)] {
         let settings = recon_settings(Some(ReconstructSettings {
@@ -327,15 +316,8 @@ fn reconstruction_traces_bright_lights_whose_shadows_fall_between_samples() {
     )
     .expect("camera");
     let scene = b.build(cam, vpl(500, 1, 3));
-    let vis = render::build_backend(&scene, fast_backend()).expect("backend");
-    let (lights, _) = render::lights_for(&scene, vis.as_ref(), None).expect("lights");
-    let gather = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
-    let s = Setup {
-        scene,
-        vis,
-        lights,
-        gather,
-    };
+    let p = Prepared::new(scene);
+    let s = at_spp(&p, 1);
     let (full, _) = run(&s, &recon_settings(None), None);
     let settings = recon_settings(Some(ReconstructSettings::default()));
     let (rec, _) = run(&s, &settings, None);

@@ -14,17 +14,8 @@ fn cornell(name: &str, ov: Overrides) -> Scene {
 }
 
 fn brute(scene: &Scene, spp: usize) -> manylight::render::RenderOutput {
-    let cfg = RenderConfig {
-        settings: (BRUTE.defaults)(),
-        spot: None,
-        backend: fast_backend(),
-        spp,
-        load_vpls: None,
-        load_prep: None,
-        region: None,
-        target_error: None,
-        aovs: Vec::new(),
-    };
+    let mut cfg = RenderConfig::new(scene, (BRUTE.defaults)(), fast_backend());
+    cfg.inputs.spp = spp;
     render(scene, &cfg, &ProgressBar::hidden()).expect("render")
 }
 
@@ -102,31 +93,24 @@ fn brute_force_agrees_across_backends() {
             ..Default::default()
         },
     );
-    let first = manylight::render::build_backend(&scene, manylight::visibility::BackendKind::Bvh)
-        .expect("bvh");
+    let first =
+        manylight::solver::inputs::build_backend(&scene, manylight::visibility::BackendKind::Bvh)
+            .expect("bvh");
     let lights = manylight::light::generate(&scene, first.as_ref()).0;
-    let shared = manylight::gather::trace(&scene, first.as_ref(), 1, 1);
+    // The first backend's gather points, shared by every backend's render.
+    let shared = inputs(&scene, first.as_ref(), lights.clone(), 1, 1);
     let mut films = Vec::new();
     for kind in backends() {
-        let vis = manylight::render::build_backend(&scene, kind).expect("backend");
-        let own = manylight::gather::trace(&scene, vis.as_ref(), 1, 1);
+        let vis = manylight::solver::inputs::build_backend(&scene, kind).expect("backend");
+        let own = inputs(&scene, vis.as_ref(), lights.clone(), 1, 1);
         let settings = manylight::solver::brute::BruteForce::default();
-        let (a, _, _) = manylight::render::solve(
-            &scene,
-            &shared,
-            &lights,
-            vis.as_ref(),
-            &settings,
-            &ProgressBar::hidden(),
-        );
-        let (b, _, _) = manylight::render::solve(
-            &scene,
-            &own,
-            &lights,
-            vis.as_ref(),
-            &settings,
-            &ProgressBar::hidden(),
-        );
+        let pb = ProgressBar::hidden();
+        let frame = manylight::solver::Frame {
+            vis: vis.as_ref(),
+            ..shared.frame(shared.spot_mode(&settings), None, &pb)
+        };
+        let a = manylight::solver::run(&frame, &settings).film;
+        let b = solve(&own, &settings).film;
         assert_eq!(a.count_nonfinite() + b.count_nonfinite(), 0);
         films.push((kind, a, b));
     }

@@ -75,7 +75,7 @@ fn emission_through_a_pane_and_a_slab_follows_fresnel() {
             quad(-5.0, 50.0, true)
         );
         let p = Prepared::new(load(name, &text, &Overrides::default()));
-        let g = p.gather(1);
+        let g = p.inputs(1);
         let cam = &p.scene.camera;
         let (mut sum, mut expected) = (0.0f64, 0.0f64);
         for y in 0..cam.height {
@@ -87,7 +87,7 @@ fn emission_through_a_pane_and_a_slab_follows_fresnel() {
                 } else {
                     (1.0 - r) / (1.0 + r)
                 };
-                let got = g.emitted[y * cam.width + x];
+                let got = g.gather.emitted[y * cam.width + x];
                 if name != "specular_slab" {
                     // One branch each way, no choice: exact per pixel.
                     assert!(
@@ -137,7 +137,7 @@ fn a_mirror_shows_the_mirrored_scene() {
     };
     let a = Prepared::new(load("specular_mirror", &mirrored, &ov));
     let b = Prepared::new(load("specular_direct", &direct, &ov));
-    let (ga, gb) = (a.gather(1), b.gather(1));
+    let (ga, gb) = (a.inputs(1), b.inputs(1));
     let (fa, fb) = (a.exact(&ga), b.exact(&gb));
     let mean = fb.pixels.iter().map(|p| p.x as f64).sum::<f64>() / fb.pixels.len() as f64;
     assert!(mean > 1e-3, "the plane is lit: {mean}");

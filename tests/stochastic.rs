@@ -3,10 +3,10 @@
 
 use crate::common::*;
 use manylight::film::{metrics, Film};
-use manylight::gather::GatherBuffer;
 use manylight::solver::stochastic_lightcuts::StochasticSettings;
+use manylight::solver::Inputs;
 
-fn render(p: &Prepared, g: &GatherBuffer, sample_seed: u64) -> Film {
+fn render(p: &Prepared, g: &Inputs<'_>, sample_seed: u64) -> Film {
     let s = StochasticSettings {
         sample_seed,
         ..Default::default()
@@ -23,7 +23,7 @@ fn render(p: &Prepared, g: &GatherBuffer, sample_seed: u64) -> Film {
 #[test]
 fn mean_of_independent_renders_is_brute_force() {
     let p = Prepared::cornell(24, 1500);
-    let g = p.gather(1);
+    let g = p.inputs(1);
     let exact = p.exact(&g);
     let renders: Vec<Film> = (0..16).map(|s| render(&p, &g, s)).collect();
     let want = exact.mean();
@@ -65,7 +65,7 @@ fn error_falls_as_one_over_root_spp() {
     let errors: Vec<f64> = [1, 4, 16]
         .iter()
         .map(|&spp| {
-            let g = p.gather(spp);
+            let g = p.inputs(spp);
             let f = render(&p, &g, 0);
             metrics::diff(&f, &p.exact(&g))
                 .expect("size")

@@ -8,16 +8,12 @@ use manylight::solver::METHODS;
 #[test]
 fn the_chosen_knob_meets_the_target_for_every_method() {
     let p = Prepared::cornell(48, 1500);
-    let g = p.gather(1);
+    let g = p.inputs(1);
     let exact = p.exact(&g);
-    let (scene, vis, lights) = (&p.scene, p.vis.as_ref(), &p.lights);
     let target = 0.02;
     for m in METHODS {
         let base = (m.defaults)();
-        let spot = base.default_spot();
-        let (chosen, report) =
-            manylight::target::choose(scene, &g, lights, vis, base.as_ref(), spot, target)
-                .expect("pilot");
+        let (chosen, report) = manylight::target::choose(&g, base.as_ref(), target).expect("pilot");
         let f = p.solve(&g, chosen.as_ref());
         let achieved = metrics::diff(&f, &exact).expect("size").mean_rel_error;
         eprintln!(

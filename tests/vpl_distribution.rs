@@ -4,12 +4,9 @@
 
 use crate::common::*;
 use glam::Vec3;
-use indicatif::ProgressBar;
 use manylight::film::{metrics, Film};
-use manylight::gather;
 use manylight::light;
 use manylight::math::Rgb;
-use manylight::render::solve;
 use manylight::scene::{Scene, VplDistribution};
 use manylight::visibility;
 
@@ -45,15 +42,7 @@ fn two_rooms(count: usize, seed: u64, distribution: VplDistribution) -> Scene {
 fn render(scene: &Scene) -> (Film, light::GenerateStats) {
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let (set, stats) = light::generate(scene, vis.as_ref());
-    let g = gather::trace(scene, vis.as_ref(), 1, 1);
-    let (f, _, _) = solve(
-        scene,
-        &g,
-        &set,
-        vis.as_ref(),
-        (BRUTE.defaults)().as_ref(),
-        &ProgressBar::hidden(),
-    );
+    let (f, _) = solve_defaults(scene, vis.as_ref(), &set, &BRUTE, 1, 1);
     (f, stats)
 }
 

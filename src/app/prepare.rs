@@ -6,8 +6,8 @@ use crate::error::Result;
 use crate::light::OrientedVpl;
 use crate::memory;
 use crate::output::{Kind, Outputs};
-use crate::render;
 use crate::scene::Scene;
+use crate::solver::inputs;
 use std::path::PathBuf;
 
 pub fn run(a: &PrepareArgs) -> Result<()> {
@@ -18,7 +18,7 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
     files.declare(&a.out, Kind::Prep)?;
     // The VPLs, their encoding and its copy in the preparation, and the trees likewise.
-    let n = render::vpl_target(&scene);
+    let n = inputs::vpl_target(&scene);
     let mut e = scene.memory.clone();
     e.add("VPLs", memory::bytes::<OrientedVpl>(n));
     e.add(
@@ -33,8 +33,8 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     }
     memory::check_for(&e, "this preparation", &scene.path)?;
     let t = std::time::Instant::now();
-    let vis = render::build_backend(&scene, backend)?;
-    let (lights, generate) = render::lights_for(&scene, vis.as_ref(), None)?;
+    let vis = inputs::build_backend(&scene, backend)?;
+    let (lights, generate, _) = inputs::lights(&scene, vis.as_ref(), inputs::VplSource::Generate)?;
     let trees = a
         .light_tree
         .then(|| crate::prep::build_trees(&scene, &lights));

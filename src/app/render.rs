@@ -10,7 +10,7 @@ use crate::render::{self, RenderConfig, RenderOutput};
 use crate::report::RenderReport;
 use crate::scene::Scene;
 use crate::solver::cut::spot::SpotMode;
-use crate::solver::{Method, METHODS};
+use crate::solver::{Method, VplSource, METHODS};
 use std::path::PathBuf;
 
 /// `--method`, else the scene's `[render] method` (an unknown name is an error at its
@@ -170,17 +170,16 @@ impl<'a> RenderJob<'a> {
             ));
         }
         let (w, h) = (scene.camera.width, scene.camera.height);
-        let cfg = RenderConfig {
-            settings,
-            spot: spot_mode(a.spot_error)?,
-            backend,
-            spp: scene.spp,
-            load_vpls: a.load_vpls.clone(),
-            load_prep: a.load_prep.clone(),
-            region: part.map(|(k, n)| crate::part::partition(w, h, k, n)),
-            target_error: target_error(a.target_error)?,
-            aovs,
+        let mut cfg = RenderConfig::new(&scene, settings, backend);
+        cfg.inputs.spot = spot_mode(a.spot_error)?;
+        cfg.inputs.vpls = match (&a.load_prep, &a.load_vpls) {
+            (Some(p), _) => VplSource::Prep(p.clone()),
+            (None, Some(p)) => VplSource::File(p.clone()),
+            (None, None) => VplSource::Generate,
         };
+        cfg.region = part.map(|(k, n)| crate::part::partition(w, h, k, n));
+        cfg.target_error = target_error(a.target_error)?;
+        cfg.aovs = aovs;
         let png = match &target {
             Target::Image(out) => a.png.as_ref().map(|p| {
                 // `--png` beside a discarded image is discarded too.
@@ -346,7 +345,7 @@ impl<'a> RenderJob<'a> {
             .str(out.settings.method().name)
             .str(&out.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
-            .str(&cfg.spp.to_string())
+            .str(&cfg.inputs.spp.to_string())
             .str(out.backend)
             .hex();
         meta.push((
@@ -378,7 +377,7 @@ impl RenderJob<'_> {
             .str(cfg.settings.method().name)
             .str(&cfg.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
-            .str(&cfg.spp.to_string())
+            .str(&cfg.inputs.spp.to_string())
             .str(&cfg.backend.to_string())
             .str(&format!("{:016x}", crate::prep::scene_hash(&self.scene)))
             .str(&format!("{:?} {:?}", self.part, cfg.target_error));

@@ -4,12 +4,9 @@ use super::{backend_kind, progress_bar};
 use crate::cli::SweepArgs;
 use crate::error::{Error, Result};
 use crate::film;
-use crate::memory;
 use crate::output::{Kind, Outputs};
-use crate::render::{self, RenderConfig};
 use crate::scene::Scene;
-use crate::solver::Method;
-use crate::visibility::BackendKind;
+use crate::solver::{Backend, Method, Prepare, VplSource};
 use std::path::PathBuf;
 
 /// `lightcuts=0.01,0.02` → (method, values).
@@ -109,32 +106,6 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             )?;
         }
     }
-    // The costliest method's render, plus the reference and one run's image held beside it.
-    let mut e = settings
-        .iter()
-        .map(|s| {
-            render::memory_estimate(
-                &scene,
-                &RenderConfig {
-                    settings: s.clone(),
-                    spot: None,
-                    backend: BackendKind::Bvh,
-                    spp,
-                    load_vpls: a.load_vpls.clone(),
-                    load_prep: None,
-                    region: None,
-                    target_error: None,
-                    aovs: Vec::new(),
-                },
-            )
-        })
-        .max_by_key(memory::Estimate::total)
-        .unwrap_or_default();
-    e.add(
-        "reference and run images",
-        (w as u64 * h as u64).saturating_mul(2 * 12),
-    );
-    memory::check_for(&e, "this sweep", &a.scene)?;
     let reference = match &a.reference {
         None => None,
         Some(p) => {
@@ -160,14 +131,21 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             Some(f)
         }
     };
-    let vis = render::build_backend(&scene, backend)?;
-    let (lights, _) = render::lights_for(&scene, vis.as_ref(), a.load_vpls.as_deref())?;
-    let gather = crate::gather::trace(&scene, vis.as_ref(), spp, scene.vpl.seed);
-    let inputs = crate::sweep::Inputs {
-        scene: &scene,
-        gather: &gather,
-        lights: &lights,
-        vis: vis.as_ref(),
+    // The costliest method's render, plus the reference and one run's image held beside it.
+    let mut how = Prepare::new(&scene);
+    how.vpls = a
+        .load_vpls
+        .clone()
+        .map_or(VplSource::Generate, VplSource::File);
+    how.methods = settings.clone();
+    how.extra_memory = vec![(
+        "reference and run images",
+        (w as u64 * h as u64).saturating_mul(2 * 12),
+    )];
+    let inputs = crate::solver::prepare(&scene, Backend::Build(backend), how)?;
+    let (lights, vis) = (&inputs.lights, inputs.vis());
+    let shared = crate::sweep::Shared {
+        inputs: &inputs,
         settings: &settings,
     };
     let len = crate::sweep::progress_len(w * h, &runs, reference.is_some(), a.repeat);
@@ -185,7 +163,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         ]
     };
     let out = crate::sweep::execute(
-        &inputs,
+        &shared,
         &runs,
         reference,
         a.repeat,

@@ -10,8 +10,7 @@
 //! `[t(largest subset with error > e), t(all VPLs)] / t(Lightcuts)`.
 
 use super::{BenchScene, Options, Table};
-use crate::gather;
-use crate::render;
+use crate::solver::{self, Backend, Prepare};
 use crate::sweep::{self, Metric, RunResult};
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
@@ -83,18 +82,16 @@ pub fn section(
     for s in scenes {
         let mut scene = s.scene.clone();
         scene.vpl.count = vpls;
-        let vis = render::build_backend(&scene, backend)?;
-        let (lights, _) = render::lights_for(&scene, vis.as_ref(), None)?;
-        let g = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
-        let inputs = sweep::Inputs {
-            scene: &scene,
-            gather: &g,
-            lights: &lights,
-            vis: vis.as_ref(),
+        let mut how = Prepare::new(&scene);
+        how.spp = 1;
+        let inputs = solver::prepare(&scene, Backend::Build(backend), how)?;
+        let (g, lights) = (&inputs.gather, &inputs.lights);
+        let shared = sweep::Shared {
+            inputs: &inputs,
             settings: &[],
         };
         let out = sweep::execute(
-            &inputs,
+            &shared,
             &runs,
             None,
             1,
@@ -133,7 +130,7 @@ pub fn section(
                 g.width,
                 g.height,
                 lights.len(),
-                vis.name(),
+                inputs.vis().name(),
                 rayon::current_num_threads()
             );
             crate::plot::error_vs_time_png(

@@ -11,7 +11,7 @@
 //! visibility backend built (both shared by all runs): for a many-light method the VPLs,
 //! the gather points and the solver (light trees, matrix rows, …); for the path tracer
 //! its render. Each contender has one *scale* `s` that its settings grow with
-//! ([`Contender::plan`]: spp, VPL count, columns or samples); a pilot at a quarter of a
+//! ([`Entry::plan`] from the method's [`Contender`]: spp, VPL count, columns or samples); a pilot at a quarter of a
 //! first guess measures the cost, and each budget's scale is read off a power law
 //! `t = a·s^β` through the two nearest measured runs (β = 1 with one run). A run more
 //! than 1.6× off a budget of at most 15 s is repeated once at the corrected scale; the
@@ -33,9 +33,9 @@
 
 use super::{load_average, BenchScene, Options, Table};
 use crate::film::{metrics, Film};
-use crate::gather;
 use crate::scene::{Overrides, Scene};
-use crate::solver::{Method, Settings};
+use crate::solver::{self, Backend, Prepare};
+use crate::solver::{Contender, Grows, Method, Settings, METHODS};
 use crate::visibility::{BackendKind, Visibility};
 use indicatif::ProgressBar;
 use std::fmt::Write as _;
@@ -54,45 +54,29 @@ const QUICK_REFERENCE_S: f64 = 8.0;
 const REFERENCE_SEEDS: [u64; 2] = [1001, 1002];
 const SEED: u64 = 1;
 
-/// A contender and how its settings grow with its scale `s`: below 1 the VPL count
-/// shrinks in proportion, above 1 the samples per pixel (or the method's knob) grow in
-/// proportion; unnamed settings are the method's defaults.
+/// A row of the table: the path tracer, or a method's [`Contender`] (its line of the
+/// method table says how its settings grow with the scale).
 #[derive(Clone, Copy, Debug)]
-pub enum Contender {
+pub enum Entry {
     /// The path tracer: `s` spp.
     PathTrace,
-    /// Brute force over `250·s` VPLs at 4 spp.
-    Brute,
-    /// Lightcuts, 300k VPLs, 1 spp.
-    Lightcuts,
-    /// Reconstruction cuts, 300k VPLs, 4 spp.
-    Reconstruct,
-    /// MDLC, 1M VPLs, 4 spp; `clamp` on the geometric term.
-    Mdlc { clamp: Option<f32> },
-    /// Stochastic Lightcuts (cut 32), 300k VPLs, 4 spp.
-    Stochastic,
-    /// MRCS, 100k VPLs, 4 spp, 300 columns (the knob grows above 1).
-    Mrcs,
-    /// LightSlice, 100k VPLs, 4 spp, 100 columns per slice (the knob grows above 1).
-    LightSlice,
-    /// Importance caching, 50k VPLs, 4 spp, 1024 records, 16 samples per gather point
-    /// (the samples grow above 1).
-    ImportanceCaching,
+    Method(&'static Method, &'static Contender),
 }
 
-/// Every contender, in the table's order, with the scale guessed for 5 s on two cores.
-pub const CONTENDERS: &[(Contender, f64)] = &[
-    (Contender::PathTrace, 48.0),
-    (Contender::Brute, 8.0),
-    (Contender::Lightcuts, 0.15),
-    (Contender::Reconstruct, 0.3),
-    (Contender::Mdlc { clamp: None }, 0.05),
-    (Contender::Mdlc { clamp: Some(10.0) }, 0.05),
-    (Contender::Stochastic, 0.3),
-    (Contender::Mrcs, 0.3),
-    (Contender::LightSlice, 0.3),
-    (Contender::ImportanceCaching, 0.5),
-];
+/// The path tracer's scale guessed for 5 s on two cores.
+const PATH_TRACE_GUESS: f64 = 48.0;
+
+/// Every row, in the table's order: the path tracer, then each method's contenders in
+/// method-table order.
+pub fn entries() -> Vec<Entry> {
+    std::iter::once(Entry::PathTrace)
+        .chain(
+            METHODS
+                .iter()
+                .flat_map(|&m| m.contenders.iter().map(move |c| Entry::Method(m, c))),
+        )
+        .collect()
+}
 
 /// What one run renders.
 pub struct Plan {
@@ -108,152 +92,121 @@ pub struct Plan {
     pub text: String,
 }
 
-impl Contender {
+impl Entry {
     /// The name in tables and files.
     pub fn label(self) -> String {
         match self {
-            Contender::PathTrace => "pathtrace".into(),
-            Contender::Reconstruct => "lightcuts --reconstruct".into(),
-            Contender::Mdlc { clamp: Some(c) } => format!("mdlc --clamp {c}"),
-            c => c.method().map_or("?", |m| m.name).into(),
+            Entry::PathTrace => "pathtrace".into(),
+            Entry::Method(m, c) if c.variant.is_empty() => m.name.into(),
+            Entry::Method(m, c) => format!("{} {}", m.name, c.variant),
         }
     }
 
-    fn method(self) -> Option<&'static Method> {
-        use crate::solver::*;
-        Some(match self {
-            Contender::PathTrace => return None,
-            Contender::Brute => &brute::METHOD,
-            Contender::Lightcuts | Contender::Reconstruct => &lightcuts::METHOD,
-            Contender::Mdlc { .. } => &mdlc::METHOD,
-            Contender::Stochastic => &stochastic_lightcuts::METHOD,
-            Contender::Mrcs => &mrcs::METHOD,
-            Contender::LightSlice => &lightslice::METHOD,
-            Contender::ImportanceCaching => &importance_cache::METHOD,
-        })
+    /// The scale guessed for 5 s on two cores.
+    pub fn guess(self) -> f64 {
+        match self {
+            Entry::PathTrace => PATH_TRACE_GUESS,
+            Entry::Method(_, c) => c.guess,
+        }
     }
 
-    /// The settings at scale `s` (see each variant).
-    pub fn plan(self, s: f64) -> crate::error::Result<Plan> {
+    /// The settings at scale `s` ([`Contender`]).
+    pub fn plan(self, s: f64) -> Plan {
         let s = s.max(1e-3);
         let round = |v: f64, min: usize| (v.round() as usize).max(min);
-        // VPLs below full scale; above it, samples per pixel (or `knob`) in proportion.
-        let split = |full: usize, above: usize| {
-            let vpls = round(full as f64 * s.min(1.0), 2000);
-            let grown = round(above as f64 * s.max(1.0), above);
-            let scale = if s < 1.0 {
-                vpls as f64 / full as f64
-            } else {
-                grown as f64 / above as f64
-            };
-            (vpls, grown, scale)
-        };
-        let settings = |knobs: &[(&str, serde_json::Value)]| {
-            let m = self.method().expect("a many-light method");
-            let mut json = (m.defaults)().to_json();
-            if let Some(obj) = json.as_object_mut() {
-                for (k, v) in knobs {
-                    obj.insert((*k).into(), v.clone());
-                }
-            }
-            (m.from_json)(json).map_err(crate::error::Error::Usage)
-        };
         let count = |n: usize| match n {
             1_000_000.. => format!("{}M", n as f64 / 1e6),
             10_000.. => format!("{}k", (n as f64 / 1e3).round()),
             _ => n.to_string(),
         };
-        let plan = |spp: usize, vpls: usize, settings, scale, text: String| Plan {
+        let c = match self {
+            Entry::PathTrace => {
+                let spp = round(s, 1);
+                return Plan {
+                    spp,
+                    vpls: 0,
+                    clamp: None,
+                    settings: None,
+                    scale: spp as f64,
+                    text: format!("{spp} spp"),
+                };
+            }
+            Entry::Method(_, c) => c,
+        };
+        let mut settings = (c.settings)();
+        let (vpls, spp, scale, text) = match c.grows {
+            Grows::Vpls => {
+                let vpls = round(c.vpls as f64 * s, 100);
+                let text = format!("{} VPLs, {} spp", count(vpls), c.spp);
+                (vpls, c.spp, vpls as f64 / c.vpls as f64, text)
+            }
+            grows => {
+                // VPLs below full scale; above it, samples per pixel or the knob.
+                let vpls = round(c.vpls as f64 * s.min(1.0), 2000);
+                let shrunk = vpls as f64 / c.vpls as f64;
+                match grows {
+                    Grows::Knob(at_one) => {
+                        let v = round(at_one * s.max(1.0), at_one as usize);
+                        settings.set_knob(v as f64);
+                        let scale = if s < 1.0 { shrunk } else { v as f64 / at_one };
+                        let knob = self.knob_name();
+                        let text = format!("{} VPLs, {} spp, {v} {knob}", count(vpls), c.spp);
+                        (vpls, c.spp, scale, text)
+                    }
+                    _ => {
+                        let spp = round(c.spp as f64 * s.max(1.0), c.spp);
+                        let scale = if s < 1.0 {
+                            shrunk
+                        } else {
+                            spp as f64 / c.spp as f64
+                        };
+                        (vpls, spp, scale, format!("{} VPLs, {spp} spp", count(vpls)))
+                    }
+                }
+            }
+        };
+        Plan {
             spp,
             vpls,
-            clamp: None,
-            settings,
+            clamp: c.clamp,
+            settings: Some(settings),
             scale,
             text,
-        };
-        Ok(match self {
-            Contender::PathTrace => {
-                let spp = round(s, 1);
-                plan(spp, 0, None, spp as f64, format!("{spp} spp"))
-            }
-            Contender::Brute => {
-                let vpls = round(250.0 * s, 100);
-                let text = format!("{} VPLs, 4 spp", count(vpls));
-                plan(4, vpls, Some(settings(&[])?), vpls as f64 / 250.0, text)
-            }
-            Contender::Lightcuts => {
-                let (vpls, spp, scale) = split(300_000, 1);
-                let text = format!("{} VPLs, {spp} spp", count(vpls));
-                plan(spp, vpls, Some(settings(&[])?), scale, text)
-            }
-            Contender::Reconstruct | Contender::Stochastic => {
-                let (vpls, spp, scale) = split(300_000, 4);
-                let text = format!("{} VPLs, {spp} spp", count(vpls));
-                let knobs = match self {
-                    Contender::Reconstruct => vec![(
-                        "reconstruct",
-                        serde_json::to_value(
-                            crate::solver::lightcuts::reconstruct::ReconstructSettings::default(),
-                        )
-                        .unwrap_or_default(),
-                    )],
-                    _ => vec![],
-                };
-                plan(spp, vpls, Some(settings(&knobs)?), scale, text)
-            }
-            Contender::Mdlc { clamp } => {
-                let (vpls, spp, scale) = split(1_000_000, 4);
-                let text = format!("{} VPLs, {spp} spp", count(vpls));
-                let mut p = plan(spp, vpls, Some(settings(&[])?), scale, text);
-                p.clamp = clamp;
-                p
-            }
-            Contender::Mrcs | Contender::LightSlice => {
-                let per = if matches!(self, Contender::Mrcs) {
-                    300
-                } else {
-                    100
-                };
-                let (vpls, columns, scale) = split(100_000, per);
-                let text = format!("{} VPLs, 4 spp, {columns} columns", count(vpls));
-                let set = settings(&[("columns", columns.into())])?;
-                plan(4, vpls, Some(set), scale, text)
-            }
-            Contender::ImportanceCaching => {
-                let (vpls, samples, scale) = split(50_000, 16);
-                let text = format!("{} VPLs, 4 spp, {samples} samples", count(vpls));
-                let set = settings(&[("samples", samples.into()), ("records", 1024.into())])?;
-                plan(4, vpls, Some(set), scale, text)
-            }
-        })
+        }
+    }
+
+    fn knob_name(self) -> &'static str {
+        match self {
+            Entry::Method(m, _) => m.knob.map_or("", |k| k.name),
+            Entry::PathTrace => "",
+        }
     }
 }
 
 /// Renders `plan` of `scene` on `vis`: the film and the wall seconds after scene load and
 /// backend build (see the module docs).
-pub fn render(scene: &Scene, vis: &dyn Visibility, plan: &Plan) -> (Film, f64) {
+pub fn render(
+    scene: &Scene,
+    vis: &dyn Visibility,
+    plan: &Plan,
+) -> crate::error::Result<(Film, f64)> {
     let t = Instant::now();
     match &plan.settings {
         None => {
             let film = crate::reference::path_trace(scene, vis, plan.spp, SEED, &|_| {});
-            (film, t.elapsed().as_secs_f64())
+            Ok((film, t.elapsed().as_secs_f64()))
         }
         Some(settings) => {
             let mut sc = scene.clone();
             sc.vpl.count = plan.vpls;
             sc.vpl.clamp = plan.clamp;
             sc.vpl.seed = SEED;
-            let (lights, _) = crate::light::generate(&sc, vis);
-            let g = gather::trace(&sc, vis, plan.spp, SEED);
-            let (film, _, _) = crate::render::solve(
-                &sc,
-                &g,
-                &lights,
-                vis,
-                settings.as_ref(),
-                &ProgressBar::hidden(),
-            );
-            (film, t.elapsed().as_secs_f64())
+            let mut how = Prepare::new(&sc);
+            how.spp = plan.spp;
+            how.methods = vec![settings.clone()];
+            let inputs = solver::prepare(&sc, Backend::Shared(vis), how)?;
+            let film = solver::solve(&inputs, settings.as_ref(), None, &ProgressBar::hidden()).film;
+            Ok((film, t.elapsed().as_secs_f64()))
         }
     }
 }
@@ -519,7 +472,7 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
     }
     let mut rows: Vec<Row> = Vec::new();
     for s in &scenes {
-        let vis = crate::render::build_backend(&s.scene, backend)?;
+        let vis = crate::solver::inputs::build_backend(&s.scene, backend)?;
         let ref_path = opts
             .out
             .as_ref()
@@ -554,21 +507,21 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
             "mean bias",
         ]);
         let first = rows.len();
-        for &(c, guess) in CONTENDERS {
+        for c in entries() {
             let mut runs: Vec<(f64, f64)> = Vec::new();
-            let pilot = c.plan(guess * budgets[0] / BUDGETS[0] / 4.0)?;
-            let (_, tp) = render(&s.scene, vis.as_ref(), &pilot);
+            let pilot = c.plan(c.guess() * budgets[0] / BUDGETS[0] / 4.0);
+            let (_, tp) = render(&s.scene, vis.as_ref(), &pilot)?;
             runs.push((pilot.scale, tp));
             for &b in budgets {
-                let mut plan = c.plan(next_scale(&runs, b))?;
+                let mut plan = c.plan(next_scale(&runs, b));
                 let load = load_average();
-                let (mut film, mut secs) = render(&s.scene, vis.as_ref(), &plan);
+                let (mut film, mut secs) = render(&s.scene, vis.as_ref(), &plan)?;
                 runs.push((plan.scale, secs));
                 if b <= 15.0 && !(b / 1.6..=b * 1.6).contains(&secs) {
-                    let again = c.plan(next_scale(&runs, b))?;
+                    let again = c.plan(next_scale(&runs, b));
                     if again.text != plan.text {
                         plan = again;
-                        (film, secs) = render(&s.scene, vis.as_ref(), &plan);
+                        (film, secs) = render(&s.scene, vis.as_ref(), &plan)?;
                         runs.push((plan.scale, secs));
                     }
                 }
@@ -659,7 +612,7 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
                 })
             };
             let mut series: Vec<crate::plot::Series> = Vec::new();
-            for &(c, _) in CONTENDERS {
+            for c in entries() {
                 let label = c.label();
                 series.push(crate::plot::Series {
                     points: scene_rows
@@ -728,22 +681,22 @@ mod tests {
 
     #[test]
     fn plans_grow_with_the_scale() {
-        for &(c, guess) in CONTENDERS {
-            let (a, b) = (c.plan(guess).unwrap(), c.plan(4.0 * guess).unwrap());
+        for c in entries() {
+            let (a, b) = (c.plan(c.guess()), c.plan(4.0 * c.guess()));
             assert!(b.scale > a.scale, "{}: {} vs {}", c.label(), a.text, b.text);
             assert!(a.spp >= 1 && b.spp >= a.spp);
-            assert_eq!(a.settings.is_none(), matches!(c, Contender::PathTrace));
+            assert_eq!(a.settings.is_none(), matches!(c, Entry::PathTrace));
         }
-        let p = Contender::Reconstruct.plan(2.0).unwrap();
+        let find = |label: &str| {
+            entries()
+                .into_iter()
+                .find(|e| e.label() == label)
+                .expect(label)
+        };
+        let p = find("lightcuts --reconstruct").plan(2.0);
         assert_eq!(p.settings.unwrap().to_json()["reconstruct"]["spacing"], 8);
-        assert_eq!(
-            Contender::Mrcs
-                .plan(1.0)
-                .unwrap()
-                .settings
-                .unwrap()
-                .to_json()["columns"],
-            300
-        );
+        let p = find("mrcs").plan(1.0);
+        assert_eq!(p.settings.unwrap().to_json()["columns"], 300);
+        assert_eq!(find("mdlc --clamp 10").plan(1.0).clamp, Some(10.0));
     }
 }

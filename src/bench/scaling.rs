@@ -9,12 +9,10 @@
 //! ([`crate::memory::reset_peak_rss`]); otherwise it is the peak so far.
 
 use super::{current_rss, median, mib, peak_rss, reset_peak_rss, BenchScene, Options, Table};
-use crate::film::{metrics, Film};
-use crate::gather;
-use crate::light;
-use crate::render::solve;
-use crate::solver::SolverStats;
-use crate::visibility::{self, BackendKind};
+use crate::film::metrics;
+use crate::film::Film;
+use crate::solver::{self, inputs::build_backend, Backend, Frame, Prepare, Solved};
+use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
 
 /// The section's Markdown, for the first Cornell box and the breakfast room when present.
@@ -48,56 +46,55 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
         .iter()
         .filter(|s| matches!(s.name, "cornell_mcguire" | "breakfast_room"))
     {
-        let Ok(vis) = visibility::build(backend, s.scene.geometry()) else {
+        let Ok(vis) = build_backend(&s.scene, backend) else {
             continue;
         };
-        let g = gather::trace(&s.scene, vis.as_ref(), 1, s.scene.vpl.seed);
-        let npx = g.pixels();
         let mut prev: Option<(usize, f64, f64)> = None;
         for &n in counts {
             let reset = reset_peak_rss();
             let start = current_rss();
             let mut scene = s.scene.clone();
             scene.vpl.count = n;
-            let (lights, _) = light::generate(&scene, vis.as_ref());
-            let lc: Vec<_> = (0..reps)
-                .map(|_| {
-                    solve(
-                        &scene,
-                        &g,
-                        &lights,
-                        vis.as_ref(),
-                        (crate::solver::lightcuts::METHOD.defaults)().as_ref(),
-                        &pb,
-                    )
-                })
+            let mut how = Prepare::new(&scene);
+            how.spp = 1;
+            let Ok(inputs) = solver::prepare(&scene, Backend::Shared(vis.as_ref()), how) else {
+                continue;
+            };
+            let (g, lights) = (&inputs.gather, &inputs.lights);
+            let npx = g.pixels();
+            let lightcuts = (crate::solver::lightcuts::METHOD.defaults)();
+            let lc: Vec<Solved> = (0..reps)
+                .map(|_| solver::solve(&inputs, lightcuts.as_ref(), None, &pb))
                 .collect();
-            let lc_s = median(lc.iter().map(|r| r.2).collect());
+            let lc_s = median(lc.iter().map(|r| r.time_s).collect());
             // The solver builds its trees inside the timed solve and reports how long
             // that took.
-            let build_s = |r: &(Film, SolverStats, f64)| {
-                r.1.extra
+            let build_s = |r: &Solved| {
+                r.stats
+                    .extra
                     .get("tree_build_s")
                     .and_then(|v| v.as_f64())
                     .unwrap_or(f64::NAN)
             };
             let tree_s = median(lc.iter().map(build_s).collect());
-            let cuts_s = median(lc.iter().map(|r| r.2 - build_s(r)).collect());
-            let (lc_film, lc_stats, _) = &lc[0];
+            let cuts_s = median(lc.iter().map(|r| r.time_s - build_s(r)).collect());
+            let (lc_film, lc_stats) = (&lc[0].film, &lc[0].stats);
             // Brute force on an evenly spaced pixel sample within the ray budget (about
             // 60% of the lights need a shadow ray at a typical gather point).
             let per_px = lights.len() as f64 * 0.6;
             let stride = ((npx as f64 * per_px / budget).ceil() as usize).max(1);
             let sample: Vec<usize> = (0..npx).step_by(stride).collect();
             let sub = g.subset(&sample);
-            let (bf, _, bs) = solve(
-                &scene,
-                &sub,
-                &lights,
-                vis.as_ref(),
-                (crate::solver::brute::METHOD.defaults)().as_ref(),
-                &pb,
-            );
+            let brute = (crate::solver::brute::METHOD.defaults)();
+            let frame = Frame {
+                gather: &sub,
+                ..inputs.frame(inputs.spot_mode(brute.as_ref()), None, &pb)
+            };
+            let Solved {
+                film: bf,
+                time_s: bs,
+                ..
+            } = solver::run(&frame, brute.as_ref());
             let brute_full = bs * npx as f64 / sample.len() as f64;
             let Some(lc_sub) = Film::from_pixels(
                 sample.len(),

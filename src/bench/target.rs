@@ -8,6 +8,7 @@
 use super::{BenchScene, Options, Table};
 use crate::film::metrics;
 use crate::render::{self, RenderConfig};
+use crate::scene::Scene;
 use crate::solver::{Settings, METHODS};
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
@@ -15,20 +16,18 @@ use indicatif::ProgressBar;
 /// The requested mean relative error.
 pub const TARGET: f64 = 0.01;
 
-fn config(settings: Box<dyn Settings>, backend: BackendKind, target: Option<f64>) -> RenderConfig {
-    RenderConfig {
-        settings,
-        spot: None,
-        backend,
-        spp: 1,
-        load_vpls: None,
-        load_prep: None,
-        region: None,
-        target_error: target,
-        aovs: Vec::new(),
-    }
+/// `settings` at 1 spp on `backend`, for `target` when given.
+fn config(
+    scene: &Scene,
+    settings: Box<dyn Settings>,
+    backend: BackendKind,
+    target: Option<f64>,
+) -> RenderConfig {
+    let mut c = RenderConfig::new(scene, settings, backend);
+    c.inputs.spp = 1;
+    c.target_error = target;
+    c
 }
-
 /// The section's Markdown.
 pub fn section(
     scenes: &[BenchScene],
@@ -55,11 +54,11 @@ pub fn section(
         let mut scene = s.scene.clone();
         scene.vpl.count = vpls;
         let brute = (crate::solver::brute::METHOD.defaults)();
-        let reference = render::render(&scene, &config(brute, backend, None), &hidden)?;
+        let reference = render::render(&scene, &config(&scene, brute, backend, None), &hidden)?;
         for m in METHODS.iter().filter(|m| m.name != "brute") {
             let out = render::render(
                 &scene,
-                &config((m.defaults)(), backend, Some(TARGET)),
+                &config(&scene, (m.defaults)(), backend, Some(TARGET)),
                 &hidden,
             )?;
             let Some(p) = &out.pilot else { continue };

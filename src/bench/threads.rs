@@ -3,8 +3,7 @@
 //! streams are keyed by seed, pixel and index, never by the thread).
 
 use super::{median, BenchScene, Options, Table};
-use crate::gather;
-use crate::render::{self, solve};
+use crate::solver::{self, Backend, Prepare};
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
 
@@ -30,13 +29,12 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
     for s in scenes.iter().take(1) {
         let mut scene = s.scene.clone();
         scene.vpl.count = if opts.quick { 3000 } else { 10_000 };
-        let Ok(vis) = render::build_backend(&scene, backend) else {
+        let mut how = Prepare::new(&scene);
+        how.spp = 1;
+        let Ok(inputs) = solver::prepare(&scene, Backend::Build(backend), how) else {
             continue;
         };
-        let Ok((lights, _)) = render::lights_for(&scene, vis.as_ref(), None) else {
-            continue;
-        };
-        let g = gather::trace(&scene, vis.as_ref(), 1, scene.vpl.seed);
+        let g = &inputs.gather;
         for method in [
             &crate::solver::brute::METHOD,
             &crate::solver::lightcuts::METHOD,
@@ -50,14 +48,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                 let runs: Vec<_> = (0..reps)
                     .map(|_| {
                         pool.install(|| {
-                            solve(
-                                &scene,
-                                &g,
-                                &lights,
-                                vis.as_ref(),
-                                (method.defaults)().as_ref(),
-                                &pb,
-                            )
+                            solver::solve(&inputs, (method.defaults)().as_ref(), None, &pb)
                         })
                     })
                     .collect();
@@ -65,8 +56,8 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
                     (Some(a), Some(b)) => (b - a) / reps as f64,
                     _ => f64::NAN,
                 };
-                let secs = median(runs.iter().map(|r| r.2).collect());
-                runs.into_iter().next().map(|r| (r.0, secs, cpu))
+                let secs = median(runs.iter().map(|r| r.time_s).collect());
+                runs.into_iter().next().map(|r| (r.film, secs, cpu))
             };
             let (Some((f1, t1, c1)), Some((fn_, tn, cn))) = (time_with(1), time_with(many)) else {
                 continue;
@@ -79,7 +70,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options, backend: BackendKind) -> S
             t.row(&[
                 format!("{} {}×{}", s.name, g.width, g.height),
                 method.name.into(),
-                format!("{}", lights.len()),
+                format!("{}", inputs.lights.len()),
                 format!("{t1:.3}"),
                 format!("{tn:.3}"),
                 format!("{:.2}×", t1 / tn),

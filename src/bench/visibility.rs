@@ -9,11 +9,8 @@
 //! the refinement work around it.
 
 use super::{median, BenchScene, Options, Table};
-use crate::gather;
-use crate::light;
-use crate::render::solve;
 use crate::solver::brute::BruteForce;
-use crate::solver::Frame;
+use crate::solver::{self, Backend, Frame, Prepare};
 use crate::visibility::{self, BackendKind, Ray, Visibility};
 use indicatif::ProgressBar;
 use rayon::prelude::*;
@@ -67,12 +64,13 @@ pub fn section(scenes: &[BenchScene], opts: &Options) -> String {
         let mut scene = s.scene.clone();
         scene.vpl.count = 1000;
         let kinds = backends();
-        let Ok(base) = visibility::build(kinds[0], scene.geometry()) else {
+        // The VPLs and gather points of the first backend, shared by all.
+        let mut how = Prepare::new(&scene);
+        how.spp = 1;
+        let Ok(inputs) = solver::prepare(&scene, Backend::Build(kinds[0]), how) else {
             continue;
         };
-        let (lights, _) = light::generate(&scene, base.as_ref());
-        let g = gather::trace(&scene, base.as_ref(), 1, scene.vpl.seed);
-        drop(base);
+        let g = &inputs.gather;
         let mut by_kind = Vec::new();
         for &kind in &kinds {
             let t0 = Instant::now();
@@ -81,36 +79,29 @@ pub fn section(scenes: &[BenchScene], opts: &Options) -> String {
             };
             let build = t0.elapsed().as_secs_f64();
             let pb = ProgressBar::hidden();
+            let brute = BruteForce::default();
             let frame = Frame {
-                scene: &scene,
-                gather: &g,
-                lights: &lights,
                 vis: vis.as_ref(),
-                seed: scene.vpl.seed,
-                region: None,
-                light_trees: None,
-                progress: &pb,
+                ..inputs.frame(inputs.spot_mode(&brute), None, &pb)
             };
-            let rays = BruteForce::default().collect_rays(&frame);
+            let rays = brute.collect_rays(&frame);
             let (mut raw, mut sol, mut lc) = (Vec::new(), Vec::new(), Vec::new());
             let mut solver_rays = 0;
             for _ in 0..reps {
                 let run = |m: &crate::solver::Method| {
-                    solve(
-                        &scene,
-                        &g,
-                        &lights,
-                        vis.as_ref(),
-                        (m.defaults)().as_ref(),
-                        &pb,
-                    )
+                    let settings = (m.defaults)();
+                    let frame = Frame {
+                        vis: vis.as_ref(),
+                        ..inputs.frame(inputs.spot_mode(settings.as_ref()), None, &pb)
+                    };
+                    solver::run(&frame, settings.as_ref())
                 };
-                let (_, st, secs) = run(&crate::solver::brute::METHOD);
-                solver_rays = st.shadow_rays;
-                sol.push(st.shadow_rays as f64 / secs);
+                let r = run(&crate::solver::brute::METHOD);
+                solver_rays = r.stats.shadow_rays;
+                sol.push(r.stats.shadow_rays as f64 / r.time_s);
                 raw.push(raw_throughput(vis.as_ref(), &rays, batch));
-                let (_, st, secs) = run(&crate::solver::lightcuts::METHOD);
-                lc.push(st.shadow_rays as f64 / secs);
+                let r = run(&crate::solver::lightcuts::METHOD);
+                lc.push(r.stats.shadow_rays as f64 / r.time_s);
             }
             let same = solver_rays as usize == rays.len();
             let (raw, sol, lc) = (median(raw), median(sol), median(lc));

@@ -2,8 +2,8 @@
 //! ([`manylight::reference`]) for scenes that have no external one.
 
 use clap::Parser;
-use manylight::render::build_backend;
 use manylight::scene::{Overrides, Scene};
+use manylight::solver::inputs::build_backend;
 use manylight::visibility::BackendKind;
 use std::path::PathBuf;
 use std::process::ExitCode;

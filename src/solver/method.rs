@@ -77,9 +77,42 @@ pub struct Method {
     /// Settings from parsed flags (absent ones keep their defaults), validated; the error
     /// names the flag.
     pub from_args: fn(&ArgMatches) -> Result<Box<dyn Settings>, String>,
-    /// Settings read back from [`SettingsData::to_json`].
-    pub from_json: fn(serde_json::Value) -> Result<Box<dyn Settings>, String>,
     pub knob: Option<Knob>,
+    /// How far its image mean may be from the exact sum's on the same lights in the hard
+    /// cases (relative, per channel): the method's promise, stated once.
+    pub tolerance: f64,
+    /// Its rows of the equal-time benchmark ([`crate::bench::equal_time`]).
+    pub contenders: &'static [Contender],
+}
+
+/// How a method's settings grow with the one scale `s` of the equal-time benchmark: at
+/// `s = 1` the method renders `vpls` VPLs at `spp` samples per pixel with `settings`;
+/// below 1 the VPL count shrinks in proportion (at least 2000), above 1 what
+/// [`Grows`] names grows in proportion.
+#[derive(Clone, Copy, Debug)]
+pub struct Contender {
+    /// Shown after the method's name in tables (`""` for the method's own settings).
+    pub variant: &'static str,
+    pub vpls: usize,
+    pub spp: usize,
+    pub grows: Grows,
+    /// A clamp on the geometric term (`[vpl] clamp`).
+    pub clamp: Option<f32>,
+    /// The scale guessed to take 5 s on two cores (the benchmark's first pilot).
+    pub guess: f64,
+    /// The settings at `s = 1`.
+    pub settings: fn() -> Box<dyn Settings>,
+}
+
+/// What grows with a [`Contender`]'s scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Grows {
+    /// Samples per pixel, above scale 1.
+    Spp,
+    /// The method's knob ([`Settings::set_knob`]) from this value at scale 1, above it.
+    Knob(f64),
+    /// The VPL count at every scale, without the 2000-VPL floor (brute force).
+    Vpls,
 }
 
 impl fmt::Debug for Method {
@@ -153,16 +186,6 @@ impl Clone for Box<dyn Settings> {
     fn clone(&self) -> Self {
         self.boxed()
     }
-}
-
-/// [`Method::from_json`] for settings type `T`.
-pub fn from_json<T>(value: serde_json::Value) -> Result<Box<dyn Settings>, String>
-where
-    T: Settings + serde::de::DeserializeOwned + 'static,
-{
-    serde_json::from_value::<T>(value)
-        .map(|s| Box::new(s) as Box<dyn Settings>)
-        .map_err(|e| e.to_string())
 }
 
 /// Reads the clap `Args` type `A` out of `m` (absent flags keep their defaults).

@@ -7,12 +7,14 @@
 pub mod brute;
 pub mod cut;
 pub mod importance_cache;
+pub mod inputs;
 pub mod lightcuts;
 pub mod lightslice;
 pub mod matrix;
 pub mod mdlc;
 pub mod method;
 pub mod mrcs;
+mod solve;
 pub mod stochastic_lightcuts;
 
 use crate::film::Film;
@@ -21,9 +23,12 @@ use crate::light::LightSet;
 use crate::scene::Scene;
 use crate::visibility::Visibility;
 use indicatif::ProgressBar;
+pub use inputs::{prepare, Backend, Inputs, Prepare, VplSource};
 pub use method::{
-    Apply, Flags, Knob, Method, MethodArgs, MethodParser, Settings, SettingsData, Table,
+    Apply, Contender, Flags, Grows, Knob, Method, MethodArgs, MethodParser, Settings, SettingsData,
+    Table,
 };
+pub use solve::{run, solve, Solved};
 
 /// Everything a solver reads during one render.
 pub struct Frame<'a> {
@@ -31,7 +36,10 @@ pub struct Frame<'a> {
     pub gather: &'a GatherBuffer,
     pub lights: &'a LightSet,
     pub vis: &'a dyn Visibility,
+    /// The render's seed: camera samples and the solvers' sampling ([`Prepare::seed`]).
     pub seed: u64,
+    /// How the spot lights' direct light is summed (after the solver, by [`run`]).
+    pub spot: cut::spot::SpotMode,
     /// The pixels whose values are wanted (`render --part`); `None` = the whole image.
     /// The gather buffer stays whole, so global choices (matrix rows, slices, clusters)
     /// are those of the full render. A solver may skip work whose pixels lie wholly

@@ -3,7 +3,7 @@
 
 use super::BruteForce;
 use crate::solver::cut::spot::SpotMode;
-use crate::solver::method::{self, Apply, Knob, Method, Settings};
+use crate::solver::method::{Apply, Contender, Grows, Knob, Method, Settings};
 use crate::solver::Solver;
 
 pub static METHOD: Method = Method {
@@ -12,7 +12,17 @@ pub static METHOD: Method = Method {
     flags: &[],
     defaults: || Box::new(BruteForce::default()),
     from_args: |_| Ok(Box::new(BruteForce::default())),
-    from_json: method::from_json::<BruteForce>,
+    // The exact sum: the reference of the others.
+    tolerance: 1e-6,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 250,
+        spp: 4,
+        grows: Grows::Vpls,
+        clamp: None,
+        guess: 8.0,
+        settings: || Box::new(BruteForce::default()),
+    }],
     knob: Some(Knob {
         name: "vpl_fraction",
         flags: &[],

@@ -2,7 +2,7 @@
 
 use super::{IcSettings, ImportanceCaching};
 use crate::solver::matrix::args::check_dim;
-use crate::solver::method::{self, args, Apply, Flags, Knob, Method, Settings};
+use crate::solver::method::{args, Apply, Contender, Flags, Grows, Knob, Method, Settings};
 use crate::solver::Solver;
 
 /// Importance Caching's flags (Georgiev et al. 2012).
@@ -34,7 +34,22 @@ pub static METHOD: Method = Method {
     flags: &[&FLAGS],
     defaults: || Box::new(IcSettings::default()),
     from_args,
-    from_json: method::from_json::<IcSettings>,
+    // Unbiased Monte Carlo over the VPLs at 16 samples per gather point.
+    tolerance: 0.25,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 50_000,
+        spp: 4,
+        grows: Grows::Knob(16.0),
+        clamp: None,
+        guess: 0.5,
+        settings: || {
+            Box::new(IcSettings {
+                records: 1024,
+                ..Default::default()
+            })
+        },
+    }],
     knob: Some(Knob {
         name: "samples",
         flags: &["samples"],

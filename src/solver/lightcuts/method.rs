@@ -4,7 +4,7 @@
 use super::reconstruct::ReconstructSettings;
 use super::{Lightcuts, LightcutsSettings};
 use crate::solver::cut::{CutArgs, CUT_FLAGS, ERROR_KNOB};
-use crate::solver::method::{self, args, Flags, Method, Settings};
+use crate::solver::method::{args, Contender, Flags, Grows, Method, Settings};
 use crate::solver::Solver;
 
 /// Lightcuts' own flags (the cut flags are shared with MDLC: [`CutArgs`]).
@@ -47,7 +47,34 @@ pub static METHOD: Method = Method {
     flags: &[&CUT_FLAGS, &FLAGS],
     defaults: || Box::new(LightcutsSettings::default()),
     from_args,
-    from_json: method::from_json::<LightcutsSettings>,
+    // The per-cluster error bound keeps the mean well inside 5%.
+    tolerance: 0.05,
+    contenders: &[
+        Contender {
+            variant: "",
+            vpls: 300_000,
+            spp: 1,
+            grows: Grows::Spp,
+            clamp: None,
+            guess: 0.15,
+            settings: || Box::new(LightcutsSettings::default()),
+        },
+        // Several samples per pixel for little more than one (Walter et al. 2005, Sec. 5).
+        Contender {
+            variant: "--reconstruct",
+            vpls: 300_000,
+            spp: 4,
+            grows: Grows::Spp,
+            clamp: None,
+            guess: 0.3,
+            settings: || {
+                Box::new(LightcutsSettings {
+                    reconstruct: Some(ReconstructSettings::default()),
+                    ..Default::default()
+                })
+            },
+        },
+    ],
     knob: Some(ERROR_KNOB),
 };
 

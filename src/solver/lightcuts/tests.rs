@@ -277,6 +277,7 @@ fn final_cuts_keep_the_stopping_rule_with_parked_nodes() {
         lights: &set,
         vis: vis.as_ref(),
         seed: 1,
+        spot: crate::solver::cut::spot::SpotMode::Exact,
         region: None,
         light_trees: None,
         progress: &progress,

@@ -2,7 +2,7 @@
 
 use super::{LightSlice, LightSliceSettings};
 use crate::solver::matrix::args::{check_dim, MatrixArgs, COLUMNS_KNOB, MATRIX_FLAGS};
-use crate::solver::method::{self, args, Flags, Knob, Method, Settings};
+use crate::solver::method::{args, Contender, Flags, Grows, Knob, Method, Settings};
 use crate::solver::Solver;
 
 /// Largest `--defensive` share.
@@ -24,7 +24,7 @@ pub struct LightSliceArgs {
     pub neighbours: usize,
     /// Share of the global column norm in each slice's representative pdf (0 = the
     /// paper's local norm only, which loses lights dark on the neighbour rows).
-    #[arg(long, default_value_t = super::DEFENSIVE)]
+    #[arg(long, default_value_t = LightSliceSettings::default().defensive)]
     pub defensive: f64,
 }
 
@@ -36,7 +36,17 @@ pub static METHOD: Method = Method {
     flags: &[&MATRIX_FLAGS, &FLAGS],
     defaults: || Box::new(LightSliceSettings::default()),
     from_args,
-    from_json: method::from_json::<LightSliceSettings>,
+    // Unbiased sampling of cluster representatives, as MRCS.
+    tolerance: 0.25,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 100_000,
+        spp: 4,
+        grows: Grows::Knob(100.0),
+        clamp: None,
+        guess: 0.3,
+        settings: || Box::new(LightSliceSettings::default()),
+    }],
     // The knob sets the global columns too.
     knob: Some(Knob {
         flags: &["columns", "global-columns"],

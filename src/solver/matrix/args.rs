@@ -11,7 +11,7 @@ pub const MAX_DIM: usize = 1 << 20;
 pub struct MatrixArgs {
     /// Column budget: MRCS clusters, each rendered by one light (paper: 900); LightSlice
     /// clusters per slice after refinement.
-    #[arg(long, default_value_t = 900)]
+    #[arg(long, default_value_t = crate::solver::mrcs::MrcsSettings::default().columns)]
     pub columns: usize,
 }
 

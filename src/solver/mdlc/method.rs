@@ -2,7 +2,7 @@
 
 use super::{Mdlc, MdlcSettings};
 use crate::solver::cut::{CutArgs, CUT_FLAGS, ERROR_KNOB};
-use crate::solver::method::{self, args, Method, Settings};
+use crate::solver::method::{args, Contender, Grows, Method, Settings};
 use crate::solver::Solver;
 
 pub static METHOD: Method = Method {
@@ -12,7 +12,30 @@ pub static METHOD: Method = Method {
     flags: &[&CUT_FLAGS],
     defaults: || Box::new(MdlcSettings::default()),
     from_args,
-    from_json: method::from_json::<MdlcSettings>,
+    // Each pair is bounded at the threshold of the pixel estimate.
+    tolerance: 0.05,
+    // Several samples per pixel for little more than one (Walter et al. 2006); the second
+    // row clamps the geometric term, its bias visible in the benchmark's mean column.
+    contenders: &[
+        Contender {
+            variant: "",
+            vpls: 1_000_000,
+            spp: 4,
+            grows: Grows::Spp,
+            clamp: None,
+            guess: 0.05,
+            settings: || Box::new(MdlcSettings::default()),
+        },
+        Contender {
+            variant: "--clamp 10",
+            vpls: 1_000_000,
+            spp: 4,
+            grows: Grows::Spp,
+            clamp: Some(10.0),
+            guess: 0.05,
+            settings: || Box::new(MdlcSettings::default()),
+        },
+    ],
     knob: Some(ERROR_KNOB),
 };
 

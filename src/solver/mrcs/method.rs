@@ -2,7 +2,7 @@
 
 use super::{Mrcs, MrcsSettings};
 use crate::solver::matrix::args::{check_dim, MatrixArgs, COLUMNS_KNOB, MATRIX_FLAGS};
-use crate::solver::method::{self, args, Flags, Method, Settings};
+use crate::solver::method::{args, Contender, Flags, Grows, Method, Settings};
 use crate::solver::Solver;
 
 /// MRCS's own flags (the column budget is shared with LightSlice: [`MatrixArgs`]).
@@ -11,7 +11,7 @@ use crate::solver::Solver;
 pub struct MrcsArgs {
     /// Sampled rows (gather points) of the reduced matrix (paper: 300). The reduced
     /// matrix takes rows × lights × 4 bytes.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = MrcsSettings::default().rows)]
     pub rows: usize,
 }
 
@@ -23,7 +23,18 @@ pub static METHOD: Method = Method {
     flags: &[&MATRIX_FLAGS, &FLAGS],
     defaults: || Box::new(MrcsSettings::default()),
     from_args,
-    from_json: method::from_json::<MrcsSettings>,
+    // Unbiased sampling of cluster representatives: right on average, one render off by
+    // its sampling error.
+    tolerance: 0.25,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 100_000,
+        spp: 4,
+        grows: Grows::Knob(300.0),
+        clamp: None,
+        guess: 0.3,
+        settings: || Box::new(MrcsSettings::default()),
+    }],
     knob: Some(COLUMNS_KNOB),
 };
 

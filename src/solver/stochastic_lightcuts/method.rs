@@ -1,7 +1,7 @@
 //! Stochastic Lightcuts as a line of the method table.
 
 use super::{StochasticLightcuts, StochasticSettings};
-use crate::solver::method::{self, args, Apply, Flags, Knob, Method, Settings};
+use crate::solver::method::{args, Apply, Contender, Flags, Grows, Knob, Method, Settings};
 use crate::solver::Solver;
 
 /// Stochastic Lightcuts' flags.
@@ -13,7 +13,7 @@ pub struct StochasticArgs {
     pub cut_size: u32,
     /// Seed of the light choices (the VPLs and gather points keep `--seed`): renders
     /// with different sample seeds are independent estimates of the same image.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = StochasticSettings::default().sample_seed)]
     pub sample_seed: u64,
 }
 
@@ -26,7 +26,17 @@ pub static METHOD: Method = Method {
     flags: &[&FLAGS],
     defaults: || Box::new(StochasticSettings::default()),
     from_args,
-    from_json: method::from_json::<StochasticSettings>,
+    // Unbiased: one light per node of a 32-node cut.
+    tolerance: 0.25,
+    contenders: &[Contender {
+        variant: "",
+        vpls: 300_000,
+        spp: 4,
+        grows: Grows::Spp,
+        clamp: None,
+        guess: 0.3,
+        settings: || Box::new(StochasticSettings::default()),
+    }],
     knob: Some(Knob {
         name: "cut_size",
         flags: &["cut-size"],
