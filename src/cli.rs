@@ -134,7 +134,8 @@ pub enum BackendArg {
     /// Pure-Rust obvhs CWBVH.
     Bvh,
     /// Every ray against every triangle (tiny scenes and tests only).
-    Brute,
+    #[value(alias = "brute")]
+    Exhaustive,
 }
 
 #[derive(Args, Debug)]

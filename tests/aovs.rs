@@ -3,7 +3,7 @@
 //! ray, and the conventions where the rays miss), read back with the exr crate rather
 //! than our reader; the image itself is unchanged by them; bad lists are refused.
 
-use crate::common::RunOk;
+use crate::common::{channel_bits, RunOk};
 use crate::common::{manylight, scratch};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -123,7 +123,7 @@ fn layers_of_a_camera_facing_a_plane_are_known() {
     );
     // The image is the default layer, untouched by the extra ones.
     for ch in ["R", "G", "B"] {
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let bits = channel_bits;
         assert_eq!(bits(&c[ch]), bits(&plain[ch]), "{ch}");
     }
     assert!(plain["R"].iter().any(|&v| v > 0.0), "black image");

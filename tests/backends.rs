@@ -8,7 +8,7 @@
 //! they are skipped.
 
 use glam::Vec3;
-use manylight::visibility::{self, brute::BruteVisibility, bvh::BvhVisibility};
+use manylight::visibility::{self, bvh::BvhVisibility, exhaustive::ExhaustiveVisibility};
 use manylight::visibility::{Geometry, Hit, Ray, Visibility};
 
 /// SplitMix64: tiny, deterministic, good enough for test geometry.
@@ -68,7 +68,10 @@ impl Mesh {
 /// Every backend over `geom`, labelled (Embree once per batch mode when built in).
 fn backends(geom: Geometry<'_>) -> Vec<(String, Box<dyn Visibility>)> {
     let mut all: Vec<(String, Box<dyn Visibility>)> = vec![
-        ("brute".into(), Box::new(BruteVisibility::new(geom))),
+        (
+            "exhaustive".into(),
+            Box::new(ExhaustiveVisibility::new(geom)),
+        ),
         ("bvh".into(), Box::new(BvhVisibility::new(geom))),
     ];
     all.extend(embree_backends(geom));
@@ -401,7 +404,7 @@ fn degenerate_triangles_and_empty_scene() {
 fn build_dispatches_every_available_kind() {
     let mesh = Mesh::soup(50, 0.25, 9);
     for kind in [
-        visibility::BackendKind::Brute,
+        visibility::BackendKind::Exhaustive,
         visibility::BackendKind::Bvh,
         visibility::BackendKind::Embree,
     ] {

@@ -113,25 +113,23 @@ fn deterministic_across_threads_and_vpl_files() {
     };
     let vpls = dir.join("lights.vpl");
     let vpls = vpls.to_string_lossy();
-    let a = run("1", "a.exr", &["--save-vpls", &vpls]);
-    let b = run("2", "b.exr", &[]);
-    let c = run("2", "c.exr", &["--load-vpls", &vpls, "--seed", "99"]);
-    let bits = |f: &manylight::film::Film| {
-        f.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(f32::to_bits))
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(bits(&a), bits(&b), "1 vs 2 threads differ");
+    let ((a, _), _) = cli_same_on_one_and_two_threads("brute force", |t| {
+        let out = format!("{t}.exr");
+        let save = if t == "1" {
+            vec!["--save-vpls", &vpls]
+        } else {
+            vec![]
+        };
+        (run(t, &out, &save), ())
+    });
+    let bits = crate::common::bits;
     assert_eq!(a.width, 40);
     // Loaded VPLs with another seed: the lights stay, the camera jitter (spp 2) follows
     // the new seed, and the result is again independent of the thread count.
-    let d = run("1", "d.exr", &["--load-vpls", &vpls, "--seed", "99"]);
-    assert_eq!(
-        bits(&c),
-        bits(&d),
-        "loaded VPLs, seed 99: 1 vs 2 threads differ"
-    );
+    let ((c, _), _) = cli_same_on_one_and_two_threads("loaded VPLs, seed 99", |t| {
+        let out = format!("seed99_{t}.exr");
+        (run(t, &out, &["--load-vpls", &vpls, "--seed", "99"]), ())
+    });
     assert_ne!(
         bits(&a),
         bits(&c),
@@ -252,15 +250,10 @@ fn lightcuts_is_deterministic_and_writes_its_images() {
             .run_ok();
         manylight::film::read_exr(&dir.join(out)).expect("read")
     };
-    let a = run("1", "a.exr");
-    let b = run("2", "b.exr");
-    let bits = |f: &manylight::film::Film| {
-        f.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(f32::to_bits))
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(bits(&a), bits(&b), "lightcuts: 1 vs 2 threads differ");
+    let ((a, _), _) = cli_same_on_one_and_two_threads("lightcuts", |t| {
+        let out = if t == "1" { "a.exr" } else { "b.exr" };
+        (run(t, out), ())
+    });
     assert_eq!(a.count_nonfinite(), 0);
     let cut = image::open(dir.join("a.exr.cut.png"))
         .expect("cut image")

@@ -54,7 +54,7 @@ pub fn solve_defaults(
 
 /// The backends this build can test (Embree only when built with it).
 pub fn backends() -> Vec<BackendKind> {
-    let mut v = vec![BackendKind::Bvh, BackendKind::Brute];
+    let mut v = vec![BackendKind::Bvh, BackendKind::Exhaustive];
     if embree_available() {
         v.insert(0, BackendKind::Embree);
     } else {
@@ -456,4 +456,22 @@ pub(crate) fn expect_input_error_with(
         .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
         .collect();
     assert!(leftovers.is_empty(), "{test}: temporary files left behind");
+}
+
+/// Runs `render` (a command-line render given its `--threads` value, returning the image
+/// and anything else it read) with 1 and with 2 threads, asserts the images are bit for
+/// bit the same and returns both results, the 1-thread one first.
+pub(crate) fn cli_same_on_one_and_two_threads<T>(
+    what: &str,
+    render: impl Fn(&str) -> (manylight::film::Film, T),
+) -> ((manylight::film::Film, T), (manylight::film::Film, T)) {
+    let one = render("1");
+    let two = render("2");
+    assert_eq!(bits(&one.0), bits(&two.0), "{what}: 1 vs 2 threads differ");
+    (one, two)
+}
+
+/// The bit patterns of `v`, for bit-identity checks of a channel.
+pub(crate) fn channel_bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
 }

@@ -6,7 +6,6 @@
 use crate::common::*;
 use crate::matrix::{assert_unbiased, brute, occluded_box, run, setup};
 use glam::Vec3;
-use manylight::film::Film;
 use manylight::light::{LightSet, OmniVpl};
 use manylight::math::Rgb;
 use manylight::solver::importance_cache::{IcSettings, ImportanceCaching};
@@ -103,14 +102,12 @@ fn all_occluded_records_are_exact_with_two_like_lights() {
 /// cache memory.
 #[test]
 fn importance_caching_is_deterministic_and_reports_stats() {
-    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ic_cli");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch");
+    let dir = scratch("ic_cli");
     let scene = repo().join("scenes/cornell_mcguire/scene.toml");
     let run = |threads: &str| {
         let out = dir.join(format!("ic_{threads}.exr"));
         let stats = dir.join(format!("ic_{threads}.json"));
-        let res = manylight()
+        manylight()
             .args(["--threads", threads, "render"])
             .arg(&scene)
             .args([
@@ -126,27 +123,13 @@ fn importance_caching_is_deterministic_and_reports_stats() {
             .arg(&out)
             .arg("--stats")
             .arg(&stats)
-            .output()
-            .expect("run");
-        assert!(
-            res.status.success(),
-            "{}",
-            String::from_utf8_lossy(&res.stderr)
-        );
+            .run_ok();
         let f = manylight::film::read_exr(&out).expect("read");
         let j: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
         (f, j)
     };
-    let (a, ja) = run("1");
-    let (b, _) = run("2");
-    let bits = |f: &Film| {
-        f.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(f32::to_bits))
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(bits(&a), bits(&b), "1 vs 2 threads differ");
+    let ((a, ja), _) = cli_same_on_one_and_two_threads("importance caching", run);
     assert_eq!(a.count_nonfinite(), 0);
     assert!(a.mean().x > 0.0);
     let x = ja.get("extra").unwrap_or(&ja);

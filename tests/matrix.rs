@@ -281,9 +281,7 @@ fn error_falls_with_the_column_budget() {
 /// clustering time and per-phase backend calls.
 #[test]
 fn matrix_methods_are_deterministic_and_report_stats() {
-    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("matrix_cli");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch");
+    let dir = scratch("matrix_cli");
     let scene = repo().join("scenes/cornell_mcguire/scene.toml");
     for (method, extra) in [
         ("mrcs", &["--rows", "60", "--columns", "150"][..]),
@@ -311,15 +309,7 @@ fn matrix_methods_are_deterministic_and_report_stats() {
                 serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
             (f, j)
         };
-        let (a, ja) = run("1");
-        let (b, _) = run("2");
-        let bits = |f: &Film| {
-            f.pixels
-                .iter()
-                .flat_map(|p| p.to_array().map(f32::to_bits))
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(bits(&a), bits(&b), "{method}: 1 vs 2 threads differ");
+        let ((a, ja), _) = cli_same_on_one_and_two_threads(method, run);
         assert!(a.mean().x > 0.0);
         for key in ["rows", "columns", "clustering_s", "zero_norm_columns"] {
             assert!(ja.get(key).is_some(), "{method}: stats lack {key}");

@@ -153,15 +153,7 @@ fn mdlc_is_deterministic_across_threads() {
             serde_json::from_slice(&std::fs::read(&stats).expect("stats")).expect("json");
         (f, j)
     };
-    let (a, ja) = render("1");
-    let (b, _) = render("2");
-    let bits = |f: &Film| {
-        f.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(f32::to_bits))
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(bits(&a), bits(&b), "1 vs 2 threads differ");
+    let ((a, ja), _) = cli_same_on_one_and_two_threads("mdlc", render);
     assert!(a.mean().x > 0.0);
     assert!(dir.join("cut1.png").exists());
     for key in [

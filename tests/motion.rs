@@ -11,13 +11,16 @@ use manylight::render::{render, RenderConfig, RenderOutput};
 use manylight::scene::motion::{self, RigidMotion};
 use manylight::scene::{Camera, Overrides, Scene};
 use manylight::solver::Method;
-use manylight::visibility::{brute::BruteVisibility, bvh::BvhVisibility};
+use manylight::visibility::{bvh::BvhVisibility, exhaustive::ExhaustiveVisibility};
 use manylight::visibility::{BackendKind, Geometry, Hit, Ray, TimeSteps, Visibility};
 
 /// Every backend over `geom`, labelled (Embree once per batch mode when built in).
 fn all_backends(geom: Geometry<'_>) -> Vec<(String, Box<dyn Visibility>)> {
     let mut all: Vec<(String, Box<dyn Visibility>)> = vec![
-        ("brute".into(), Box::new(BruteVisibility::new(geom))),
+        (
+            "exhaustive".into(),
+            Box::new(ExhaustiveVisibility::new(geom)),
+        ),
         ("bvh".into(), Box::new(BvhVisibility::new(geom))),
     ];
     #[cfg(embree)]
@@ -143,7 +146,7 @@ fn backends_agree_on_moving_geometry() {
         let snap: Vec<Vec3> = (0..positions.len() as u32)
             .map(|i| ts.at(i, time))
             .collect();
-        let fixed = BruteVisibility::new(Geometry {
+        let fixed = ExhaustiveVisibility::new(Geometry {
             positions: &snap,
             indices: &indices,
             motion: None,

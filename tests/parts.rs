@@ -82,7 +82,7 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
                     assert_eq!(stats.images.len(), full_stats.images.len(), "{method}");
                     for ((name, a), (_, b)) in stats.images.iter().zip(&full_stats.images) {
                         let rows = r.y0 * full.width..r.y1 * full.width;
-                        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        let bits = channel_bits;
                         assert_eq!(
                             bits(&a[rows.clone()]),
                             bits(&b[rows.clone()]),
@@ -407,7 +407,7 @@ fn parts_are_placed_in_the_whole_image_and_merge_with_their_layers() {
         full.keys().collect::<Vec<_>>()
     );
     for (name, values) in &full {
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let bits = channel_bits;
         assert_eq!(bits(&merged[name]), bits(values), "channel {name}");
     }
     assert!(full["depth.Z"].iter().all(|&z| z > 0.0));

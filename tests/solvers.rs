@@ -122,7 +122,7 @@ fn brute_force_agrees_across_backends() {
             "shadow rays only, {k} vs {k0}: mean relative error {}",
             m.mean_rel_error
         );
-        if *k != manylight::visibility::BackendKind::Brute {
+        if *k != manylight::visibility::BackendKind::Exhaustive {
             let m = metrics::diff(own_k, own0).expect("same size");
             assert!(
                 m.mean_rel_error < 1e-3,

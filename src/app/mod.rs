@@ -63,7 +63,7 @@ pub fn backend_kind(arg: Option<BackendArg>, quiet: bool) -> Result<BackendKind>
         }
         Some(BackendArg::Embree) => BackendKind::Embree,
         Some(BackendArg::Bvh) => BackendKind::Bvh,
-        Some(BackendArg::Brute) => BackendKind::Brute,
+        Some(BackendArg::Exhaustive) => BackendKind::Exhaustive,
         None => {
             let k = BackendKind::default_available();
             if k != BackendKind::Embree && !quiet {

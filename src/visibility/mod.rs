@@ -4,7 +4,7 @@
 //!
 //! * [`embree`] — Debian's Embree 3 through `embree-sys` (only when built with it),
 //! * [`bvh`] — a pure-Rust obvhs CWBVH, the fallback and the cross-check,
-//! * [`brute`] — every ray against every triangle, for tests on tiny scenes.
+//! * [`exhaustive`] — every ray against every triangle, for tests on tiny scenes.
 //!
 //! Solvers call [`Visibility::occluded_batch`] with whole batches of segments (a refinement
 //! step of a block, a matrix row or column), so there is one dynamic call per batch and
@@ -24,11 +24,11 @@ use std::fmt;
 
 pub use motion::TimeSteps;
 
-pub mod brute;
 pub mod bvh;
 #[cfg(embree)]
 #[allow(unsafe_code)]
 pub mod embree;
+pub mod exhaustive;
 pub mod motion;
 
 /// A ray or a shadow segment: the points `origin + t·dir` for `tnear < t <= tfar`.
@@ -145,7 +145,7 @@ pub trait Visibility: Send + Sync {
     /// The closest hit along the ray, if any.
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
 
-    /// Short name for logs, stats and file metadata (`"embree"`, `"bvh"`, `"brute"`).
+    /// Short name for logs, stats and file metadata (`"embree"`, `"bvh"`, `"exhaustive"`).
     fn name(&self) -> &'static str;
 
     /// Occlusion of one ray. Slow path: prefer [`Visibility::occluded_batch`].
@@ -169,7 +169,7 @@ pub trait Visibility: Send + Sync {
 pub enum BackendKind {
     Embree,
     Bvh,
-    Brute,
+    Exhaustive,
 }
 
 impl BackendKind {
@@ -177,7 +177,7 @@ impl BackendKind {
         match self {
             BackendKind::Embree => "embree",
             BackendKind::Bvh => "bvh",
-            BackendKind::Brute => "brute",
+            BackendKind::Exhaustive => "exhaustive",
         }
     }
 
@@ -250,7 +250,7 @@ fn check_vertices(geom: &Geometry<'_>) -> Result<(), BackendError> {
 pub fn build(kind: BackendKind, geom: Geometry<'_>) -> Result<Box<dyn Visibility>, BackendError> {
     check_vertices(&geom)?;
     match kind {
-        BackendKind::Brute => Ok(Box::new(brute::BruteVisibility::new(geom))),
+        BackendKind::Exhaustive => Ok(Box::new(exhaustive::ExhaustiveVisibility::new(geom))),
         BackendKind::Bvh => Ok(Box::new(bvh::BvhVisibility::new(geom))),
         #[cfg(embree)]
         BackendKind::Embree => Ok(Box::new(

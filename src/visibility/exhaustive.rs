@@ -1,4 +1,4 @@
-//! Brute-force visibility: every ray against every triangle. O(rays × triangles); the
+//! Exhaustive visibility: every ray against every triangle. O(rays × triangles); the
 //! independent reference the accelerated backends are tested against on small scenes.
 //! Moving geometry: each triangle's vertices are interpolated at the ray's time (in f64)
 //! as described in [`super::motion`].
@@ -15,7 +15,7 @@ struct Tri {
 }
 
 /// Tests every ray against every triangle.
-pub struct BruteVisibility {
+pub struct ExhaustiveVisibility {
     tris: Vec<Tri>,
     /// Moving scenes: `(steps, vertices)`, the triangle's corners at each time step,
     /// step-major (`steps × tris.len()`). Empty `vertices` for a static scene.
@@ -23,7 +23,7 @@ pub struct BruteVisibility {
     moving: Vec<[Vec3; 3]>,
 }
 
-impl BruteVisibility {
+impl ExhaustiveVisibility {
     pub fn new(geom: Geometry<'_>) -> Self {
         let p = geom.positions;
         let tris = geom
@@ -51,7 +51,7 @@ impl BruteVisibility {
                     .collect(),
             ),
         };
-        BruteVisibility {
+        ExhaustiveVisibility {
             tris,
             steps,
             moving,
@@ -102,7 +102,7 @@ impl BruteVisibility {
     }
 }
 
-impl Visibility for BruteVisibility {
+impl Visibility for ExhaustiveVisibility {
     fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
         super::count_shadow_rays(rays.len());
         assert_eq!(rays.len(), out.len(), "occluded_batch: length mismatch");
@@ -136,6 +136,6 @@ impl Visibility for BruteVisibility {
     }
 
     fn name(&self) -> &'static str {
-        "brute"
+        "exhaustive"
     }
 }
