@@ -3,7 +3,9 @@
 use glam::{Vec2, Vec3};
 use manylight::math::Rgb;
 use manylight::scene::obj::{MeshData, TriShading};
-use manylight::scene::{Camera, DirectionalSource, Material, PointLight, Scene, VplSettings};
+use manylight::scene::{
+    Camera, DirectionalSource, Material, PointLight, Scene, SceneParts, VplSettings,
+};
 use manylight::visibility::{embree_available, BackendKind};
 use std::path::{Path, PathBuf};
 
@@ -136,15 +138,17 @@ impl SceneBuilder {
         });
     }
 
+    /// The parts of the scene built so far, to add to before [`Scene::assemble`].
+    pub fn parts(self, camera: Camera, vpl: VplSettings) -> SceneParts {
+        SceneParts {
+            point_lights: self.points,
+            directional: self.dirs,
+            ..SceneParts::new(Path::new("<test>").to_path_buf(), camera, self.data, vpl)
+        }
+    }
+
     pub fn build(self, camera: Camera, vpl: VplSettings) -> Scene {
-        Scene::assemble(
-            Path::new("<test>").to_path_buf(),
-            camera,
-            self.data,
-            self.points,
-            self.dirs,
-            vpl,
-        )
+        Scene::assemble(self.parts(camera, vpl))
     }
 }
 

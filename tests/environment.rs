@@ -11,7 +11,7 @@ use manylight::light::environment::Environment;
 use manylight::light::{self, LightSet};
 use manylight::math::Rgb;
 use manylight::render::solve;
-use manylight::scene::Scene;
+use manylight::scene::{Scene, SceneParts};
 use manylight::solver::cut::spot::SpotMode;
 use manylight::solver::lightcuts::LightcutsSettings;
 use manylight::solver::{Method, Settings};
@@ -60,11 +60,13 @@ fn furnace_sphere_reflects_rho_times_l() {
     let mut b = SceneBuilder::new();
     let m = b.material(Rgb::splat(rho), Rgb::ZERO);
     sphere(&mut b, 1.0, 24, m);
-    let mut scene = b.build(
-        camera(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 24, 24),
-        vpl(0, 0, 7),
-    );
-    scene.environment = Some(Environment::constant(l, 16384));
+    let scene = Scene::assemble(SceneParts {
+        environment: Some(Environment::constant(l, 16384)),
+        ..b.parts(
+            camera(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 24, 24),
+            vpl(0, 0, 7),
+        )
+    });
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let lights = light::generate(&scene, vis.as_ref()).0;
     assert_eq!(lights.directional.len(), 16384);
@@ -161,11 +163,13 @@ fn environment_paths_deposit_indirect_vpls() {
         p(2., 0., -2.),
         m,
     );
-    let mut scene = b.build(
-        camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, 8, 8),
-        vpl(2000, 2, 5),
-    );
-    scene.environment = Some(Environment::constant(Rgb::ONE, 64));
+    let scene = Scene::assemble(SceneParts {
+        environment: Some(Environment::constant(Rgb::ONE, 64)),
+        ..b.parts(
+            camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, 8, 8),
+            vpl(2000, 2, 5),
+        )
+    });
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let (set, stats) = light::generate(&scene, vis.as_ref());
     assert_eq!(set.directional.len(), 64);

@@ -13,6 +13,7 @@ pub mod medium;
 pub mod mitsuba;
 pub mod motion;
 pub mod obj;
+mod parts;
 pub mod pbrt;
 pub mod ply;
 pub mod sky;
@@ -25,6 +26,7 @@ pub use material::{Bsdf, Material, Texture};
 pub use medium::Medium;
 pub use motion::SceneMotion;
 pub use obj::TriShading;
+pub use parts::SceneParts;
 pub use specular::Specular;
 
 use crate::error::{line_of, Error, Result};
@@ -341,116 +343,6 @@ impl Scene {
         }
         let (desc, text) = file::parse_str(path, text)?;
         Self::from_parsed(path, desc, &text, ov)
-    }
-
-    /// Builds a scene from parts (used by the loader and by tests that make scenes in code).
-    pub fn assemble(
-        path: PathBuf,
-        camera: Camera,
-        data: obj::MeshData,
-        point_lights: Vec<PointLight>,
-        directional: Vec<DirectionalSource>,
-        vpl: VplSettings,
-    ) -> Scene {
-        let mut bounds = Aabb::EMPTY;
-        for &p in &data.positions {
-            bounds.grow(p);
-        }
-        for l in &point_lights {
-            bounds.grow(l.position);
-        }
-        let mut emitters = Vec::new();
-        let mut emitter_tables = Vec::new();
-        let mut emitter_of = vec![u32::MAX; data.indices.len()];
-        for (t, (&[a, b, c], sh)) in data.indices.iter().zip(&data.shading).enumerate() {
-            let m = &data.materials[sh.material as usize];
-            if !m.is_emissive() {
-                continue;
-            }
-            let (p0, p1, p2) = (
-                data.positions[a as usize],
-                data.positions[b as usize],
-                data.positions[c as usize],
-            );
-            let cross = (p1 - p0).cross(p2 - p0);
-            let area = 0.5 * cross.length();
-            // Zero-area emitters emit nothing and are skipped.
-            if let Some(normal) = cross.try_normalize().filter(|_| area > 0.0) {
-                let (radiance, table) = match m.ke_texture {
-                    None => (m.ke, None),
-                    Some(tex) => {
-                        let cells = subdivide(EMITTER_TABLE_K);
-                        let values: Vec<Rgb> = cells
-                            .iter()
-                            .map(|c| {
-                                let b1 = (c[0].0 + c[1].0 + c[2].0) / 3.0;
-                                let b2 = (c[0].1 + c[1].1 + c[2].1) / 3.0;
-                                let uv =
-                                    sh.uvs[0] * (1.0 - b1 - b2) + sh.uvs[1] * b1 + sh.uvs[2] * b2;
-                                m.ke * data.textures[tex as usize].lookup(uv)
-                            })
-                            .collect();
-                        let mean = values.iter().copied().sum::<Rgb>() / values.len() as f32;
-                        let w: Vec<f64> = values
-                            .iter()
-                            .map(|&v| f64::from(crate::math::luminance(v)))
-                            .collect();
-                        emitter_tables.push(EmitterTable {
-                            cells,
-                            dist: crate::math::Distribution1D::new(&w),
-                        });
-                        (mean, Some(emitter_tables.len() as u32 - 1))
-                    }
-                };
-                emitter_of[t] = emitters.len() as u32;
-                emitters.push(AreaEmitter {
-                    triangle: t as u32,
-                    radiance,
-                    area,
-                    normal,
-                    two_sided: m.ke_two_sided,
-                    table,
-                });
-            }
-        }
-        // The backends' BVHs take about 64 B per triangle (one leaf per triangle and the
-        // inner nodes of a binary or wide tree over them).
-        let mut memory = data.memory;
-        memory.add(
-            "geometry",
-            crate::memory::bytes::<Vec3>(data.positions.len() as u64).saturating_add(
-                (data.indices.len() as u64).saturating_mul(
-                    (std::mem::size_of::<[u32; 3]>() + std::mem::size_of::<TriShading>() + 4 + 64)
-                        as u64,
-                ),
-            ),
-        );
-        Scene {
-            memory,
-            path: path.clone(),
-            camera,
-            positions: data.positions,
-            indices: data.indices,
-            shading: data.shading,
-            materials: data.materials,
-            textures: data.textures,
-            emitters,
-            emitter_tables,
-            emitter_of,
-            point_lights,
-            directional,
-            spot_lights: Vec::new(),
-            environment: None,
-            vpl,
-            bounds,
-            medium: None,
-            motion: None,
-            inputs: std::iter::once(path.clone()).chain(data.files).collect(),
-            mesh_files: data.mesh_files,
-            spp: 1,
-            method: None,
-            warnings: Vec::new(),
-        }
     }
 
     /// The mesh file vertex `index` of `positions` came from, with its index in that file.

@@ -664,40 +664,11 @@ impl Scene {
             }
         };
 
-        let mut scene = Scene::assemble(
-            path.to_path_buf(),
-            camera,
-            data,
-            point_lights,
-            directional,
-            VplSettings {
-                count,
-                max_bounces,
-                clamp,
-                seed,
-                distribution,
-            },
-        );
-        scene.environment = environment;
-        scene.inputs.extend(env_file);
-        if let Some(m) = &scene_motion {
-            for &p in &m.positions {
-                scene.bounds.grow(p);
-            }
-        }
-        scene.motion = scene_motion;
-        scene.warnings = warnings;
-        scene.spp = spp;
-        scene.method = method;
-        for sl in &spot_lights {
-            scene.bounds.grow(sl.position);
-        }
-        scene.spot_lights = spot_lights;
-        scene.medium = load_medium(&check, &desc.medium)?;
-        if let Some(m) = &scene.medium {
+        let medium = load_medium(&check, &desc.medium)?;
+        if let Some(m) = &medium {
             if m.region.is_none()
                 && m.sigma_t > 0.0
-                && (!scene.directional.is_empty() || scene.environment.is_some())
+                && (!directional.is_empty() || environment.is_some())
             {
                 return Err(Error::input(
                     path,
@@ -707,6 +678,29 @@ impl Scene {
                 ));
             }
         }
-        Ok(scene)
+        Ok(Scene::assemble(SceneParts {
+            point_lights,
+            spot_lights,
+            directional,
+            environment,
+            medium,
+            motion: scene_motion,
+            spp,
+            method,
+            warnings,
+            inputs: env_file.into_iter().collect(),
+            ..SceneParts::new(
+                path.to_path_buf(),
+                camera,
+                data,
+                VplSettings {
+                    count,
+                    max_bounces,
+                    clamp,
+                    seed,
+                    distribution,
+                },
+            )
+        }))
     }
 }

@@ -27,8 +27,8 @@ use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
 use crate::scene::environment::Environment;
 use crate::scene::{
-    flag_in, Camera, DirectionalSource, Overrides, PointLight, Scene, SpotLight, VplDistribution,
-    VplSettings, DEFAULT_ENV_VPLS, MAX_SPP,
+    flag_in, Camera, DirectionalSource, Overrides, PointLight, Scene, SceneParts, SpotLight,
+    VplDistribution, VplSettings, DEFAULT_ENV_VPLS, MAX_SPP,
 };
 use glam::{DMat4, DVec3, Vec3};
 use rayon::prelude::*;
@@ -681,40 +681,34 @@ impl Importer {
             distribution: ov.distribution.unwrap_or(VplDistribution::Uniform),
         };
         let lights = std::mem::take(&mut self.lights);
-        let mut scene = Scene::assemble(
-            path.to_path_buf(),
-            camera,
-            self.data,
-            lights.point,
-            lights.directional,
-            vpl,
-        );
-        for l in &lights.spot {
-            scene.bounds.grow(l.position);
-        }
-        scene.spot_lights = lights.spot;
-        scene.environment = lights.environment;
-        scene.spp = spp;
+        let mut parts = SceneParts {
+            point_lights: lights.point,
+            spot_lights: lights.spot,
+            directional: lights.directional,
+            environment: lights.environment,
+            spp,
+            ..SceneParts::new(path.to_path_buf(), camera, self.data, vpl)
+        };
         if let Some(mut m) = medium {
             // The renderer's medium filling all of space would extinguish light from
             // infinitely far away: it is bounded by the scene instead.
-            if scene.environment.is_some() || !scene.directional.is_empty() {
+            if parts.environment.is_some() || !parts.directional.is_empty() {
                 self.approximations
                     .insert("camera medium bounded by the scene's box".into());
-                m.region = Some(scene.bounds);
+                m.region = Some(parts.bounds());
             }
-            scene.medium = Some(m);
+            parts.medium = Some(m);
         }
-        scene.warnings = self.warnings;
+        parts.warnings = self.warnings;
         if !self.approximations.is_empty() {
             let list: Vec<String> = self.approximations.into_iter().collect();
-            scene.warnings.push(format!(
+            parts.warnings.push(format!(
                 "{}: approximations: {}",
                 path.display(),
                 list.join("; ")
             ));
         }
-        Ok(scene)
+        Ok(Scene::assemble(parts))
     }
 
     fn camera(&self, path: &Path, ov: &Overrides) -> Result<Camera> {
