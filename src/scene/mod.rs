@@ -2,12 +2,14 @@
 //!
 //! Loaded from a TOML scene file ([`mod@file`]) that references OBJ/MTL meshes ([`obj`]),
 //! or from a pbrt-v4 scene with PLY meshes ([`pbrt`], [`ply`]) or a Mitsuba 3/0.6 scene
-//! ([`mitsuba`]), told by the extension.
+//! ([`mitsuba`]), told by the extension; the latter two share [`import`]. Each importer
+//! fills a [`SceneParts`] that [`Scene::assemble`] makes into the scene.
 //! Nothing here knows about solvers.
 
 pub mod camera;
 pub mod environment;
 pub mod file;
+pub mod import;
 pub mod material;
 pub mod medium;
 pub mod mitsuba;

@@ -10,7 +10,7 @@
 //! vertices is an error, not an allocation.
 
 use crate::error::{line_of, Error, Result};
-use crate::scene::pbrt::lexer::excerpt;
+use crate::scene::import::params::excerpt;
 use glam::{Vec2, Vec3};
 use std::path::Path;
 

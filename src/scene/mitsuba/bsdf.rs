@@ -23,8 +23,8 @@ use super::props::{colour, need_type, Props};
 use super::{reason, Loader, Object, Src};
 use crate::error::Result;
 use crate::math::Rgb;
-use crate::scene::pbrt::lexer::{Param, Params, Value};
-use crate::scene::pbrt::materials::Tex;
+use crate::scene::import::materials::Tex;
+use crate::scene::import::params::{Param, Params, Value};
 use roxmltree::Node;
 
 /// A named index of refraction (the Mitsuba 3 documentation's IOR table).

@@ -23,9 +23,9 @@ use super::props::{colour, need_type, Props};
 use super::{Light, Loader, Src};
 use crate::error::Result;
 use crate::math::Rgb;
-use crate::scene::pbrt::build::{CameraDesc, FovAxis};
-use crate::scene::pbrt::lexer::{Param, Params, Value};
-use crate::scene::pbrt::At;
+use crate::scene::import::camera::{CameraDesc, FovAxis};
+use crate::scene::import::params::{Param, Params, Value};
+use crate::scene::import::At;
 use crate::scene::{Overrides, Scene};
 use glam::{DMat4, DVec3};
 use roxmltree::Node;
@@ -463,7 +463,7 @@ impl Loader {
                     let u = d.x.atan2(-d.z) / TAU;
                     (u - u.floor(), d.y.clamp(-1.0, 1.0).acos() / PI)
                 };
-                let (w, h, texels) = crate::scene::pbrt::envmap::resample_with(
+                let (w, h, texels) = crate::scene::import::envmap::resample_with(
                     image,
                     world_from_light,
                     Rgb::splat(e.scale),

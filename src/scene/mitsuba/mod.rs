@@ -6,7 +6,7 @@
 //! in [`shapes`], emitters, the sensor and the integrator in [`emitters`].
 //!
 //! The scene is assembled by the pbrt importer's machinery
-//! ([`crate::scene::pbrt::Importer`]): BSDFs become pbrt material parameters mapped onto
+//! ([`crate::scene::import::Importer`]): BSDFs become pbrt material parameters mapped onto
 //! the Lambert + Phong family with the same approximations and warnings, lights pbrt
 //! light parameters, shapes its placed shapes. What cannot be represented exactly is a
 //! warning naming the file and line; what would make the scene wrong if skipped (a missing
@@ -19,8 +19,8 @@ mod props;
 mod shapes;
 
 use crate::error::{Error, Result};
-use crate::scene::pbrt::lexer::Params;
-use crate::scene::pbrt::{At, Importer};
+use crate::scene::import::params::Params;
+use crate::scene::import::{At, Importer};
 use crate::scene::{Overrides, Scene};
 use glam::DMat4;
 use roxmltree::{Document, Node, ParsingOptions};

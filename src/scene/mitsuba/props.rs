@@ -237,7 +237,7 @@ pub fn colour(ld: &mut Loader, src: &Src, n: Node) -> Result<Option<Rgb>> {
                 None => 1.0,
             };
             let k = t.parse::<f64>().unwrap_or(f64::NAN);
-            crate::scene::pbrt::spectrum::blackbody(k)
+            crate::scene::import::spectrum::blackbody(k)
                 .ok_or_else(|| bad(format!("blackbody temperature {t:?} is invalid")))?
                 * scale as f32
         }
@@ -262,7 +262,7 @@ pub fn colour(ld: &mut Loader, src: &Src, n: Node) -> Result<Option<Rgb>> {
                     .collect::<Option<Vec<[f64; 2]>>>()
                     .map(|v| v.concat());
                 pairs
-                    .and_then(|p| crate::scene::pbrt::spectrum::sampled(&p))
+                    .and_then(|p| crate::scene::import::spectrum::sampled(&p))
                     .ok_or_else(|| {
                         bad(format!(
                             "{v:?} is not a number or increasing wavelength:value pairs"

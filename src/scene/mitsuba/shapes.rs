@@ -12,9 +12,9 @@
 use super::props::{need_type, Props};
 use super::{Loader, Object, Src};
 use crate::error::{Error, Result};
+use crate::scene::import::shapes::{disk, sphere};
+use crate::scene::import::{AreaLight, Geometry, Shape};
 use crate::scene::obj::Faceless;
-use crate::scene::pbrt::shapes::{disk, sphere};
-use crate::scene::pbrt::{AreaLight, Geometry, Shape};
 use crate::scene::ply::PlyMesh;
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::Node;

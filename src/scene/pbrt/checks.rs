@@ -1,20 +1,20 @@
-//! What the importer reports and checks as it reads: warnings and approximations, the
-//! parameters and names pbrt-v4 would refuse, named materials resolved once the scene is
-//! read, and the memory a parse holds before it allocates.
+//! What the pbrt parser checks as it reads: the memory its shapes and parameter lists
+//! will take, and named materials resolved once the scene is read.
 
-use super::lexer::{excerpt, Cursor, Params};
-use super::{At, Importer};
+use super::lexer::Cursor;
+use super::{At, Parser};
 use crate::error::{Error, Result};
-use std::path::Path;
+use crate::scene::import::params::{excerpt, Params};
 
-impl Importer {
+impl Parser {
     /// Adds `bytes` to the cost of the scene's shapes ([`Shape::cost`]) and checks that
     /// it fits in memory with what the parse holds, before the shapes are added: a refusal
     /// names the statement at `at`.
     pub(crate) fn reserve_shapes(&mut self, bytes: u64, at: &At) -> Result<()> {
         self.shape_cost = self.shape_cost.saturating_add(bytes);
         let cost = self.shape_cost;
-        self.reserve_parse("shapes and the geometry they will place", cost, &at.0)
+        self.imp
+            .reserve_parse("shapes and the geometry they will place", cost, &at.0)
             .map_err(|e| match e {
                 Error::Input { message, .. } => Error::input(&at.0, Some(at.1), message),
                 other => other,
@@ -37,7 +37,7 @@ impl Importer {
         }
         if !self.interface_slots.is_empty() {
             let slots = std::mem::take(&mut self.interface_slots);
-            self.shapes.retain(|s| !slots.contains(&s.material));
+            self.imp.shapes.retain(|s| !slots.contains(&s.material));
             for list in self.objects.values_mut() {
                 list.retain(|s| !slots.contains(&s.material));
             }
@@ -45,80 +45,10 @@ impl Importer {
         Ok(())
     }
 
-    pub(crate) fn warn(&mut self, at: &At, line: usize, msg: impl Into<String>) {
-        self.warnings
-            .push(format!("{}:{line}: {}", at.0.display(), msg.into()));
-    }
-
-    /// A warning that also enters the one-line summary of approximations.
-    pub(crate) fn approx(&mut self, at: &At, what: impl Into<String>) {
-        let what = what.into();
-        self.warn(at, at.1, format!("approximated: {what}"));
-        self.approximations.insert(what);
-    }
-
-    /// Reports the parameters of `what` (e.g. `shape "sphere"`) that were never looked
-    /// up: an error naming the first, as pbrt-v4 refuses unused parameters, or with
-    /// [`Importer::unknown_is_error`] off a warning for each.
-    pub(crate) fn report_unused(&mut self, ps: &Params, at: &At, what: &str) -> Result<()> {
-        for (line, p) in ps.unused().collect::<Vec<_>>() {
-            self.unknown(
-                at,
-                line,
-                format!("{what}: unknown parameter {}", excerpt(&p)),
-            )?;
-        }
-        Ok(())
-    }
-
-    /// Something the scene names that pbrt-v4 does not know (a directive, parameter or
-    /// type): an error, or with [`Importer::unknown_is_error`] off a warning (`what` is
-    /// then skipped).
-    pub(crate) fn unknown(&mut self, at: &At, line: usize, what: String) -> Result<()> {
-        if self.unknown_is_error {
-            return Err(Error::input(
-                &at.0,
-                Some(line),
-                format!("{what} (--lenient to skip it with a warning)"),
-            ));
-        }
-        self.warn(at, line, format!("{what} ignored"));
-        Ok(())
-    }
-
-    /// Checks that `bytes` more than the parse holds fit in memory (`what` names them in
-    /// a refusal, which names `path`).
-    pub(super) fn reserve_parse(&self, what: &str, bytes: u64, path: &Path) -> Result<()> {
-        let mut peak = self.data.memory.clone();
-        peak.add("pbrt text and inline meshes being read", self.held);
-        peak.add(what, bytes);
-        crate::memory::check_for(&peak, "loading it", path)
-    }
-
     /// The parameter list at `c`, each bracketed list checked against memory before it
     /// is read.
     pub(super) fn params(&mut self, c: &mut Cursor) -> Result<Params> {
         let path = c.path.clone();
-        c.params(&mut |what, bytes| self.reserve_parse(what, bytes, &path))
-    }
-
-    /// Refuses a type name `ty` of a `kind` of object (shape, light, …) that pbrt-v4 does
-    /// not have (`known`), when [`Importer::unknown_is_error`]; types pbrt-v4 has but the
-    /// importer does not support are the caller's to approximate or skip.
-    pub(crate) fn known_type(
-        &mut self,
-        at: &At,
-        kind: &str,
-        ty: &str,
-        known: &[&str],
-    ) -> Result<()> {
-        if self.unknown_is_error && !known.contains(&ty) {
-            return self.unknown(
-                at,
-                at.1,
-                format!("{kind} type {} is not one of pbrt-v4's", excerpt(ty)),
-            );
-        }
-        Ok(())
+        c.params(&mut |what, bytes| self.imp.reserve_parse(what, bytes, &path))
     }
 }

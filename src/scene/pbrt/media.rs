@@ -4,24 +4,24 @@
 //! medium is the current outside medium). Media bounded by shapes (`MediumInterface` on
 //! a shape, e.g. the inside of glass) are not imported: the shapes' surfaces stay.
 
-use super::lexer::{excerpt, Params};
-use super::{At, Importer};
+use super::{At, Parser};
 use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
+use crate::scene::import::params::{excerpt, Params};
 use crate::scene::Medium;
 
 /// A named medium as the renderer can hold it (`σa`, `σs`, the approximations it needs,
 /// reported where it is used, and where it was made): `None` when it cannot.
 pub type MediumDef = Option<(f32, f32, Vec<&'static str>, At)>;
 
-impl Importer {
+impl Parser {
     /// `MakeNamedMedium "name" "string type" "homogeneous" …`.
     pub(crate) fn make_medium(&mut self, name: &str, ps: &Params, at: &At) -> Result<()> {
         let ty = ps.string("type").unwrap_or("").to_string();
         let def = if ty == "homogeneous" {
             let scale = ps.float_or("scale", 1.0) as f32;
-            let sa = self.spectrum_or(ps, "sigma_a", Rgb::ONE, at)? * scale;
-            let ss = self.spectrum_or(ps, "sigma_s", Rgb::ONE, at)? * scale;
+            let sa = self.imp.spectrum_or(ps, "sigma_a", Rgb::ONE, at)? * scale;
+            let ss = self.imp.spectrum_or(ps, "sigma_s", Rgb::ONE, at)? * scale;
             let ok = |c: Rgb| c.is_finite() && c.min_element() >= 0.0;
             if !(ok(sa) && ok(ss)) {
                 return Err(Error::input(
@@ -48,7 +48,7 @@ impl Importer {
             ps.ignore("Lescale");
             Some((luminance(sa), luminance(ss), approx, at.clone()))
         } else {
-            self.warn(
+            self.imp.warn(
                 at,
                 at.1,
                 format!(
@@ -62,24 +62,25 @@ impl Importer {
             }
             None
         };
-        self.report_unused(ps, at, &format!("medium {}", excerpt(name)))?;
+        self.imp
+            .report_unused(ps, at, &format!("medium {}", excerpt(name)))?;
         self.media.insert(name.to_string(), def);
         Ok(())
     }
 
     /// The medium the camera is in, if it maps.
     pub(crate) fn camera_medium(&mut self) -> Option<Medium> {
-        let (name, at) = self.options.camera_medium.clone()?;
+        let (name, at) = self.imp.options.camera_medium.clone()?;
         match self.media.get(&name).cloned() {
             Some(Some((sa, ss, approx, made))) => {
                 for a in approx {
-                    self.approx(&made, a);
+                    self.imp.approx(&made, a);
                 }
                 Some(Medium::new(sa, ss, None, 4))
             }
             Some(None) => None,
             None => {
-                self.warn(
+                self.imp.warn(
                     &at,
                     at.1,
                     format!("camera medium {} was never made: ignored", excerpt(&name)),

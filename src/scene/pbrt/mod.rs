@@ -11,33 +11,27 @@
 //! `--lenient`), scene description outside the world block, a file without one, nested
 //! instances, undefined textures.
 //!
-//! The [`Importer`] (material, texture and light mapping, shape placement, camera set-up and
-//! the scene's assembly) is also the Mitsuba importer's back end ([`crate::scene::mitsuba`]).
+//! The statements hand what they declare to the shared importer
+//! ([`crate::scene::import::Importer`]: material, texture and light mapping, shape
+//! placement, camera set-up and the scene's assembly), which the Mitsuba importer uses
+//! too; what is pbrt's own (the directives, the attribute stack, named materials and
+//! media, object instancing) is the [`Parser`]'s.
 
-pub(crate) mod build;
 mod checks;
-pub(crate) mod envmap;
-mod images;
 pub mod lexer;
-pub(crate) mod materials;
 mod media;
-pub(crate) mod shapes;
-pub mod spectrum;
+mod options;
+mod shapes;
 
 use crate::error::{Error, Result};
-use crate::math::Rgb;
-use crate::scene::obj::MeshData;
-use crate::scene::ply::PlyMesh;
+use crate::scene::import::materials::TexKind;
+use crate::scene::import::params::{excerpt, Params};
+use crate::scene::import::{At, Importer, Shape, State};
 use crate::scene::{Material, Overrides, Scene};
 use glam::{DMat4, DVec3};
-use lexer::{excerpt, Cursor, Params, Tok};
-use materials::{Tex, TexKind};
-use std::collections::{BTreeSet, HashMap};
+use lexer::{Cursor, Tok};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-
-/// Where a statement is: its file and line.
-pub type At = (PathBuf, usize);
 
 /// Deepest `Include` nesting (a file including itself is refused long before).
 const MAX_INCLUDE_DEPTH: usize = 32;
@@ -105,80 +99,12 @@ fn describe(t: &Tok) -> String {
     }
 }
 
-/// The graphics state that `AttributeBegin`/`AttributeEnd` save and restore.
-#[derive(Clone)]
-pub(crate) struct State {
-    pub(crate) ctm: DMat4,
-    pub(crate) reverse: bool,
-    /// Index into the scene's materials; `None` for `interface` (the shape is invisible).
-    pub(crate) material: Option<u32>,
-    pub(crate) area: Option<AreaLight>,
-    /// The current outside medium (`MediumInterface`), by name.
-    outside: Option<String>,
-}
-
-/// `AreaLightSource "diffuse"`: radiance (already times `scale`), and `power` if given.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct AreaLight {
-    pub(crate) radiance: Rgb,
-    pub(crate) power: Option<f64>,
-    pub(crate) two_sided: bool,
-}
-
-/// Where a shape's triangles come from.
-#[derive(Clone)]
-pub(crate) enum Geometry {
-    Mesh(Arc<PlyMesh>),
-    /// A PLY file, loaded after parsing (in parallel with the others).
-    Ply(PathBuf),
-}
-
-/// Bytes a placed triangle takes with its vertices and the acceleration structure (the
-/// estimate that instanced geometry is checked against before it is placed).
-pub(crate) const PLACED_TRIANGLE_BYTES: u64 = 100;
-
-/// One shape with the state it was declared in.
-#[derive(Clone)]
-pub(crate) struct Shape {
-    pub(crate) geometry: Geometry,
-    pub(crate) ctm: DMat4,
-    pub(crate) reverse: bool,
-    pub(crate) by_normals: bool,
-    pub(crate) material: u32,
-    pub(crate) area: Option<AreaLight>,
-    pub(crate) at: At,
-}
-
-/// Everything gathered while reading the files.
-pub(crate) struct Importer {
-    /// `--strict`: unreadable files the scene names are errors.
-    pub(crate) strict: bool,
-    /// Unknown directives, parameters and type names are errors, as in pbrt-v4 (the pbrt
-    /// importer's default; `--lenient` and the Mitsuba importer, which maps its own
-    /// properties onto these parameters, make them warnings).
-    pub(crate) unknown_is_error: bool,
-    /// Bytes held while parsing that the scene does not keep: the text of the files being
-    /// read and the inline meshes until they are placed (every memory check of the parse
-    /// adds them).
-    held: u64,
+/// The pbrt-v4 parser: the shared [`Importer`] the statements hand their shapes,
+/// materials, lights and camera to, and the state only pbrt's directives need.
+pub(crate) struct Parser {
+    pub(crate) imp: Importer,
     /// Unknown directives met in each file (by the file's path).
     unknown_directives: HashMap<PathBuf, usize>,
-    /// Textures named by a parameter before any `Texture` defined them: the name, where,
-    /// and the parameter ([`Importer::check_textures`]).
-    undefined_textures: Vec<(String, TexKind, At, String)>,
-    pub(crate) data: MeshData,
-    pub(crate) warnings: Vec<String>,
-    pub(crate) approximations: BTreeSet<String>,
-    /// Textures without a pbrt type (the Mitsuba importer's), usable as either kind.
-    pub(crate) textures: HashMap<String, Tex>,
-    /// The `Texture` statements' textures: pbrt-v4 keeps float and spectrum textures in
-    /// separate namespaces.
-    typed_textures: HashMap<(TexKind, String), Tex>,
-    /// A `Texture` statement is being read: the textures it names must be defined
-    /// already (pbrt-v4 creates textures in the order of their statements).
-    defining_texture: bool,
-    /// The image file each image texture of a `Texture` statement comes from.
-    image_paths: HashMap<u32, PathBuf>,
     named_materials: HashMap<String, Option<u32>>,
     /// Named materials used before their `MakeNamedMaterial` (pbrt-v4 looks names up once
     /// the whole scene is read): the material slot the shapes took, and the first use.
@@ -189,7 +115,7 @@ pub(crate) struct Importer {
     coordinate_systems: HashMap<String, DMat4>,
     objects: HashMap<String, Vec<Shape>>,
     object: Option<(String, Vec<Shape>)>,
-    pub(crate) shapes: Vec<Shape>,
+    /// The graphics states `AttributeBegin` saved.
     stack: Vec<State>,
     /// What the shapes added so far cost ([`Shape::cost`]).
     shape_cost: u64,
@@ -197,78 +123,37 @@ pub(crate) struct Importer {
     object_costs: HashMap<String, u64>,
     /// The statement that pushed each entry of `stack`.
     stack_at: Vec<(String, At)>,
-    pub(crate) state: State,
     in_world: bool,
-    pub(crate) options: build::Options,
-    pub(crate) lights: build::Lights,
     media: HashMap<String, media::MediumDef>,
 }
 
-impl Shape {
-    /// Bytes this shape takes while the scene is parsed and, for a mesh known by then,
-    /// once its triangles are placed.
-    pub(crate) fn cost(&self) -> u64 {
-        let triangles = match &self.geometry {
-            Geometry::Mesh(m) => m.triangles.len() as u64,
-            Geometry::Ply(_) => 0,
-        };
-        let own = std::mem::size_of::<Shape>() + self.at.0.as_os_str().len();
-        triangles
-            .saturating_mul(PLACED_TRIANGLE_BYTES)
-            .saturating_add(own as u64)
-    }
-}
-
-impl Importer {
-    pub(crate) fn new() -> Importer {
-        let mut data = MeshData::default();
-        // pbrt-v4's default material: diffuse, reflectance 0.5.
-        data.materials
-            .push(crate::scene::Material::default_named("pbrt default"));
-        Importer {
-            strict: false,
-            unknown_is_error: false,
-            held: 0,
+impl Parser {
+    /// A parser with nothing read yet.
+    fn new() -> Parser {
+        Parser {
+            imp: Importer::new(),
             unknown_directives: HashMap::new(),
-            undefined_textures: Vec::new(),
-            data,
-            warnings: Vec::new(),
-            approximations: BTreeSet::new(),
-            textures: HashMap::new(),
-            typed_textures: HashMap::new(),
-            defining_texture: false,
-            image_paths: HashMap::new(),
             named_materials: HashMap::new(),
             pending_materials: HashMap::new(),
             interface_slots: Vec::new(),
             coordinate_systems: HashMap::new(),
             objects: HashMap::new(),
             object: None,
-            shapes: Vec::new(),
             stack: Vec::new(),
             shape_cost: 0,
             object_costs: HashMap::new(),
             stack_at: Vec::new(),
-            state: State {
-                ctm: DMat4::IDENTITY,
-                reverse: false,
-                material: Some(0),
-                area: None,
-                outside: None,
-            },
             in_world: false,
-            options: build::Options::default(),
-            lights: build::Lights::default(),
             media: HashMap::new(),
         }
     }
 
     fn apply(&mut self, m: DMat4, c: &Cursor) -> Result<()> {
-        let ctm = self.state.ctm * m;
+        let ctm = self.imp.state.ctm * m;
         if !ctm.is_finite() {
             return Err(c.error("transform is not finite"));
         }
-        self.state.ctm = ctm;
+        self.imp.state.ctm = ctm;
         Ok(())
     }
 
@@ -293,14 +178,14 @@ impl Importer {
                 // behind (an `Include "models/.pbrt"` of nothing); the scene may then lack
                 // what that file held, which the warning says.
                 if let Err(r) = crate::input::regular_file(&file) {
-                    if self.strict {
+                    if self.imp.strict {
                         return Err(Error::input(
                             &at.0,
                             Some(at.1),
                             format!("{name} '{}': {r} (--strict)", file.display()),
                         ));
                     }
-                    self.warn(
+                    self.imp.warn(
                         &at,
                         at.1,
                         format!("{name} '{}' skipped: {r}", file.display()),
@@ -350,20 +235,20 @@ impl Importer {
                 let v = c.numbers(16, name)?;
                 let m = DMat4::from_cols_slice(&v);
                 if name == "Transform" {
-                    self.state.ctm = DMat4::IDENTITY;
+                    self.imp.state.ctm = DMat4::IDENTITY;
                 }
                 self.apply(m, c)?;
             }
-            "Identity" => self.state.ctm = DMat4::IDENTITY,
+            "Identity" => self.imp.state.ctm = DMat4::IDENTITY,
             "CoordinateSystem" => {
                 let n = c.string("a name")?;
-                self.coordinate_systems.insert(n, self.state.ctm);
+                self.coordinate_systems.insert(n, self.imp.state.ctm);
             }
             "CoordSysTransform" => {
                 let n = c.string("a name")?;
                 match self.coordinate_systems.get(&n) {
-                    Some(m) => self.state.ctm = *m,
-                    None => self.warn(
+                    Some(m) => self.imp.state.ctm = *m,
+                    None => self.imp.warn(
                         &at,
                         at.1,
                         format!(
@@ -377,7 +262,7 @@ impl Importer {
                 if self.stack.len() >= MAX_ATTRIBUTE_DEPTH {
                     return Err(c.error("AttributeBegin nested too deeply"));
                 }
-                self.stack.push(self.state.clone());
+                self.stack.push(self.imp.state.clone());
                 self.stack_at.push((name.to_string(), at.clone()));
             }
             "AttributeEnd" | "TransformEnd" => {
@@ -386,27 +271,27 @@ impl Importer {
                 };
                 self.stack_at.pop();
                 if name == "TransformEnd" {
-                    self.state.ctm = s.ctm;
+                    self.imp.state.ctm = s.ctm;
                 } else {
-                    self.state = s;
+                    self.imp.state = s;
                 }
             }
-            "ReverseOrientation" => self.state.reverse = !self.state.reverse,
+            "ReverseOrientation" => self.imp.state.reverse = !self.imp.state.reverse,
             "WorldBegin" => {
                 if self.in_world {
                     return Err(c.error("a second WorldBegin"));
                 }
                 self.in_world = true;
-                if self.options.camera.is_none() {
+                if self.imp.options.camera.is_none() {
                     // pbrt-v4's default camera: perspective, fov 90, at the origin.
-                    self.state.ctm = DMat4::IDENTITY;
+                    self.imp.state.ctm = DMat4::IDENTITY;
                     self.option("Camera", "perspective", &Params::default(), &at)?;
                 }
                 // pbrt-v4 resets the transform; the camera's mirror (see `build`) is the
                 // world's first transform so that the image is not flipped.
                 self.coordinate_systems
-                    .insert("world".into(), self.options.mirror);
-                self.state.ctm = self.options.mirror;
+                    .insert("world".into(), self.imp.options.mirror);
+                self.imp.state.ctm = self.imp.options.mirror;
                 self.stack.clear();
                 self.stack_at.clear();
             }
@@ -422,7 +307,7 @@ impl Importer {
                         excerpt(&n)
                     )));
                 }
-                self.stack.push(self.state.clone());
+                self.stack.push(self.imp.state.clone());
                 self.stack_at.push((name.to_string(), at.clone()));
                 self.object = Some((n, Vec::new()));
             }
@@ -434,7 +319,7 @@ impl Importer {
                 self.object_costs.insert(n.clone(), cost);
                 self.objects.insert(n, shapes);
                 if let Some(s) = self.stack.pop() {
-                    self.state = s;
+                    self.imp.state = s;
                     self.stack_at.pop();
                 }
             }
@@ -452,7 +337,7 @@ impl Importer {
                         excerpt(&n)
                     )));
                 };
-                if self.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
+                if self.imp.shapes.len().saturating_add(shapes.len()) > MAX_SHAPES {
                     return Err(c.error(format!("more than {MAX_SHAPES} shapes after instancing")));
                 }
                 let cost = self.object_costs.get(&n).copied().unwrap_or(0);
@@ -460,7 +345,7 @@ impl Importer {
                 let Some(shapes) = self.objects.get(&n) else {
                     return Ok(None);
                 };
-                let ctm = self.state.ctm;
+                let ctm = self.imp.state.ctm;
                 let placed: Vec<Shape> = shapes
                     .iter()
                     .map(|s| Shape {
@@ -468,13 +353,14 @@ impl Importer {
                         ..s.clone()
                     })
                     .collect();
-                self.shapes.extend(placed);
+                self.imp.shapes.extend(placed);
             }
             "Camera" | "Film" | "Sampler" | "Integrator" => {
                 let ty = c.string("a type")?;
                 let ps = self.params(c)?;
                 self.option(name, &ty, &ps, &at)?;
-                self.report_unused(&ps, &at, &format!("{name} {}", excerpt(&ty)))?;
+                self.imp
+                    .report_unused(&ps, &at, &format!("{name} {}", excerpt(&ty)))?;
             }
             "MakeNamedMedium" => {
                 let n = c.string("a medium name")?;
@@ -484,14 +370,15 @@ impl Importer {
             "PixelFilter" | "Accelerator" | "ColorSpace" => {
                 let what = c.string("a name")?;
                 let _ = self.params(c)?;
-                self.warn(&at, at.1, format!("{name} {} ignored", excerpt(&what)));
+                self.imp
+                    .warn(&at, at.1, format!("{name} {} ignored", excerpt(&what)));
             }
             "Option" => {
                 // `Option "type name" value`: a one-parameter list.
                 let ps = self.params(c)?;
                 for p in &ps.list {
                     let what = excerpt(&format!("{} {}", p.ty, p.name));
-                    self.warn(&at, p.line, format!("Option {what} ignored"));
+                    self.imp.warn(&at, p.line, format!("Option {what} ignored"));
                 }
             }
             "MediumInterface" => {
@@ -501,18 +388,18 @@ impl Importer {
                 {
                     names.push(c.string("a medium name")?);
                 }
-                self.state.outside = names.last().cloned().filter(|n| !n.is_empty());
+                self.imp.state.outside = names.last().cloned().filter(|n| !n.is_empty());
                 if self.in_world {
-                    self.warn(&at, at.1, "MediumInterface of shapes ignored (media bounded by shapes are not imported)");
+                    self.imp.warn(&at, at.1, "MediumInterface of shapes ignored (media bounded by shapes are not imported)");
                 }
             }
             "AttributeShape" => {
                 let _ = self.params(c)?;
-                self.warn(&at, at.1, format!("{name} ignored"));
+                self.imp.warn(&at, at.1, format!("{name} ignored"));
             }
             "TransformTimes" => {
                 c.numbers(2, name)?;
-                self.warn(
+                self.imp.warn(
                     &at,
                     at.1,
                     "TransformTimes ignored (no motion blur from pbrt files)",
@@ -520,7 +407,7 @@ impl Importer {
             }
             "ActiveTransform" => {
                 c.bump()?;
-                self.warn(
+                self.imp.warn(
                     &at,
                     at.1,
                     "ActiveTransform ignored (no motion blur from pbrt files)",
@@ -529,12 +416,13 @@ impl Importer {
             "Attribute" => {
                 let target = c.string("a target")?;
                 let _ = self.params(c)?;
-                self.warn(&at, at.1, format!("Attribute {} ignored", excerpt(&target)));
+                self.imp
+                    .warn(&at, at.1, format!("Attribute {} ignored", excerpt(&target)));
             }
             "Material" => {
                 let ty = c.string("a material type")?;
                 let ps = self.params(c)?;
-                self.state.material = self.material(&ty, &ty, &ps, &at)?;
+                self.imp.state.material = self.imp.material(&ty, &ty, &ps, &at)?;
             }
             "MakeNamedMaterial" => {
                 let n = c.string("a material name")?;
@@ -548,18 +436,18 @@ impl Importer {
                 }
                 if self.named_materials.contains_key(&n) {
                     // pbrt-v4 refuses this; pbrt-v3 let the last definition win.
-                    self.unknown(
+                    self.imp.unknown(
                         &at,
                         at.1,
                         format!("named material {} redefined", excerpt(&n)),
                     )?;
                 }
-                let m = self.material(&ty, &n, &ps, &at)?;
+                let m = self.imp.material(&ty, &n, &ps, &at)?;
                 if let Some((slot, _)) = self.pending_materials.remove(&n) {
                     match m {
                         Some(i) => {
-                            let made = self.data.materials[i as usize].clone();
-                            self.data.materials[slot as usize] = made;
+                            let made = self.imp.data.materials[i as usize].clone();
+                            self.imp.data.materials[slot as usize] = made;
                         }
                         None => self.interface_slots.push(slot),
                     }
@@ -568,15 +456,15 @@ impl Importer {
             }
             "NamedMaterial" => {
                 let n = c.string("a material name")?;
-                self.state.material =
+                self.imp.state.material =
                     match (self.named_materials.get(&n), self.pending_materials.get(&n)) {
                         (Some(m), _) => *m,
                         (None, Some((slot, _))) => Some(*slot),
                         // Made further on, or never (an error once every file is read): a
                         // slot that `MakeNamedMaterial` fills.
                         (None, None) => {
-                            let slot = self.data.materials.len() as u32;
-                            self.data.materials.push(Material::default_named(&n));
+                            let slot = self.imp.data.materials.len() as u32;
+                            self.imp.data.materials.push(Material::default_named(&n));
                             self.pending_materials.insert(n, (slot, at.clone()));
                             Some(slot)
                         }
@@ -585,7 +473,8 @@ impl Importer {
             "Texture" => {
                 let n = c.string("a texture name")?;
                 let ty = c.string("a texture type (\"spectrum\" or \"float\")")?;
-                self.known_type(&at, "texture value", &ty, &["spectrum", "float"])?;
+                self.imp
+                    .known_type(&at, "texture value", &ty, &["spectrum", "float"])?;
                 let kind = if ty == "float" {
                     TexKind::Float
                 } else {
@@ -593,9 +482,9 @@ impl Importer {
                 };
                 let class = c.string("a texture class")?;
                 let ps = self.params(c)?;
-                self.defining_texture = true;
-                let made = self.texture(&n, kind, &class, &ps, &at);
-                self.defining_texture = false;
+                self.imp.defining_texture = true;
+                let made = self.imp.texture(&n, kind, &class, &ps, &at);
+                self.imp.defining_texture = false;
                 made?;
             }
             "AreaLightSource" => {
@@ -606,7 +495,7 @@ impl Importer {
             "LightSource" => {
                 let ty = c.string("a light type")?;
                 let ps = self.params(c)?;
-                self.light(&ty, &ps, &at)?;
+                self.imp.light(&ty, &ps, &at)?;
             }
             "Shape" => {
                 let ty = c.string("a shape type")?;
@@ -623,7 +512,8 @@ impl Importer {
                         excerpt(other)
                     )));
                 }
-                self.unknown(&at, at.1, format!("unknown directive {}", excerpt(other)))?;
+                self.imp
+                    .unknown(&at, at.1, format!("unknown directive {}", excerpt(other)))?;
                 // Skip what follows up to the next directive.
                 while matches!(c.peek()?, Some(t) if !matches!(t, Tok::Word(_))) {
                     c.bump()?;
@@ -634,7 +524,7 @@ impl Importer {
     }
 }
 
-impl Importer {
+impl Parser {
     /// Reads the pbrt file `file` once its size, with what the parse holds already, has
     /// been checked against memory.
     fn read_file(&mut self, file: &Path) -> Result<String> {
@@ -643,45 +533,46 @@ impl Importer {
             .file_name()
             .unwrap_or(file.as_os_str())
             .to_string_lossy();
-        self.reserve_parse(&format!("pbrt file {name}"), len, file)?;
+        self.imp
+            .reserve_parse(&format!("pbrt file {name}"), len, file)?;
         crate::input::read_to_string(file)
     }
 }
 
-/// An importer for a pbrt-v4 file under the command line's `ov`.
-fn importer(ov: &Overrides) -> Importer {
-    let mut imp = Importer::new();
-    imp.strict = ov.strict;
-    imp.unknown_is_error = !ov.lenient;
-    imp
+/// A parser for a pbrt-v4 file under the command line's `ov`.
+fn parser(ov: &Overrides) -> Parser {
+    let mut p = Parser::new();
+    p.imp.strict = ov.strict;
+    p.imp.unknown_is_error = !ov.lenient;
+    p
 }
 
 /// Reads the pbrt-v4 scene file `path` (and the files it includes) into a scene. Each
 /// file's size is checked against memory before the file is read.
 pub fn read(path: &Path, ov: &Overrides) -> Result<Scene> {
-    let mut imp = importer(ov);
-    let text = imp.read_file(path)?;
-    run(imp, path, text, ov)
+    let mut p = parser(ov);
+    let text = p.read_file(path)?;
+    run(p, path, text, ov)
 }
 
 /// [`read`] of the pbrt-v4 scene `text` of `path`, already read.
 pub fn load(path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
-    run(importer(ov), path, text, ov)
+    run(parser(ov), path, text, ov)
 }
 
-fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
+fn run(mut p: Parser, path: &Path, text: String, ov: &Overrides) -> Result<Scene> {
     let mut includes = 0;
-    imp.held = text.len() as u64;
+    p.imp.held = text.len() as u64;
     let mut cursors = vec![Cursor::new(path.to_path_buf(), text)];
     while let Some(mut c) = cursors.pop() {
         let Some(tok) = c.bump()? else {
-            imp.held = imp.held.saturating_sub(c.text_len() as u64);
+            p.imp.held = p.imp.held.saturating_sub(c.text_len() as u64);
             continue;
         };
         let Tok::Word(name) = tok else {
             return Err(c.error(format!("expected a directive, got {}", describe(&tok))));
         };
-        let include = imp.directive(&name, &mut c)?;
+        let include = p.directive(&name, &mut c)?;
         cursors.push(c);
         if let Some(file) = include {
             // Errors name the statement that includes the file, then the file.
@@ -696,16 +587,16 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
                     format!("Include nested deeper than {MAX_INCLUDE_DEPTH}, or more than {MAX_INCLUDES} in all (a cycle?)"),
                 ));
             }
-            let text = imp.read_file(&file).map_err(|e| match e {
+            let text = p.read_file(&file).map_err(|e| match e {
                 Error::Input { .. } => here(&cursors, format!("Include: {e}")),
                 other => other,
             })?;
-            imp.held = imp.held.saturating_add(text.len() as u64);
-            imp.data.files.push(file.clone());
+            p.imp.held = p.imp.held.saturating_add(text.len() as u64);
+            p.imp.data.files.push(file.clone());
             cursors.push(Cursor::new(file, text));
         }
     }
-    if !imp.in_world {
+    if !p.in_world {
         return Err(Error::input(
             path,
             None,
@@ -713,7 +604,7 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
         ));
     }
     // An unclosed `ObjectBegin` is on the stack too: the innermost unclosed block is named.
-    if let Some((name, at)) = imp.stack_at.last() {
+    if let Some((name, at)) = p.stack_at.last() {
         let end = name.replace("Begin", "End");
         return Err(Error::input(
             &at.0,
@@ -721,5 +612,9 @@ fn run(mut imp: Importer, path: &Path, text: String, ov: &Overrides) -> Result<S
             format!("{name} without {end} (missing {end} at the end of the scene)"),
         ));
     }
-    imp.finish(path, ov)
+    p.imp.check_textures()?;
+    p.check_materials()?;
+    p.imp.place_shapes(path)?;
+    let medium = p.camera_medium();
+    p.imp.assemble(path, ov, medium)
 }
