@@ -3,10 +3,10 @@
 //!
 //! A front end reads its format and hands the importer what it found: materials and
 //! textures as pbrt-v4 material and texture parameters ([`materials`], [`textures`],
-//! [`images`], [`spectrum`]), lights as pbrt-v4 light parameters ([`lights`], [`envmap`]), the camera
-//! as a [`camera::CameraDesc`], shapes as triangle meshes with their transform
-//! ([`Shape`], [`shapes`]). [`Importer::finish`] then loads the PLY meshes, places every
-//! shape and fills the [`crate::scene::SceneParts`] ([`assemble`]).
+//! [`images`], [`spectrum`]), lights as pbrt-v4 light parameters ([`lights`],
+//! [`envmap`]), the camera as a [`camera::CameraDesc`], shapes as triangle meshes with
+//! their transform ([`Shape`], [`shapes`]). [`Importer::finish`] then loads the PLY
+//! meshes, places every shape and fills the [`crate::scene::SceneParts`] ([`assemble`]).
 //!
 //! The contract: everything the importer accepts is checked where it is handed over, and
 //! a refusal names the file and line of the statement (an [`At`]); what cannot be

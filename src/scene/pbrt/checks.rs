@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::scene::import::params::{excerpt, Params};
 
 impl Parser {
-    /// Adds `bytes` to the cost of the scene's shapes ([`Shape::cost`]) and checks that
+    /// Adds `bytes` to the cost of the scene's shapes ([`crate::scene::import::Shape::cost`]) and checks that
     /// it fits in memory with what the parse holds, before the shapes are added: a refusal
     /// names the statement at `at`.
     pub(crate) fn reserve_shapes(&mut self, bytes: u64, at: &At) -> Result<()> {

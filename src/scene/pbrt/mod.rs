@@ -1,8 +1,9 @@
 //! The pbrt-v4 scene importer ("pbrt-v4 File Format" documentation, pbrt.org): the
 //! directives, the graphics state and its attribute stack, object instancing (flattened),
 //! named materials and textures; shapes become the scene's triangles ([`shapes`]),
-//! materials the Lambert + Phong family ([`materials`]), lights and the camera the
-//! scene's ([`build`]). PLY meshes load in parallel once the file is parsed.
+//! materials the Lambert + Phong family ([`crate::scene::import::materials`]), lights and
+//! the camera the scene's ([`options`], [`crate::scene::import::lights`]). PLY meshes load
+//! in parallel once the file is parsed.
 //!
 //! Whatever cannot be represented exactly is a warning with its file and line
 //! ([`crate::scene::Scene::warnings`]), and the approximations are summed up in one line;
