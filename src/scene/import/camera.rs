@@ -56,7 +56,7 @@ impl FovAxis {
     }
 }
 
-/// What the statements before `WorldBegin` set.
+/// The scene-wide options (in a pbrt file, what the statements before `WorldBegin` set).
 #[derive(Clone, Debug)]
 pub struct Options {
     /// Reflection applied to the world so that the camera is right-handed (module doc).

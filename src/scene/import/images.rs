@@ -1,7 +1,7 @@
-//! Image textures of pbrt scenes: PNG, TGA and JPEG through `image` (sRGB-decoded unless
-//! the texture's `encoding` is `linear`), OpenEXR and PFM as linear RGB. Every decoded
-//! size is reserved in the scene's memory estimate from the header before the texels
-//! exist.
+//! Image textures (pbrt's and Mitsuba's alike): PNG, TGA and JPEG through `image`
+//! (sRGB-decoded unless the texture's `encoding` is `linear`), OpenEXR and PFM as linear
+//! RGB. Every decoded size is reserved in the scene's memory estimate from the header
+//! before the texels exist.
 
 use super::materials::Tex;
 use super::{At, Importer};
