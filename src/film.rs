@@ -13,6 +13,7 @@
 pub mod flip;
 pub mod metrics;
 mod openexr;
+pub mod region;
 pub mod ssim;
 
 pub use openexr::{
@@ -131,7 +132,7 @@ impl Film {
     }
 }
 
-pub use crate::error::FilmError;
+pub use crate::util::error::FilmError;
 
 /// Checks a film's shape and values before it is written to `path`.
 fn check_film(path: &Path, film: &Film) -> Result<(), FilmError> {

@@ -1,33 +1,35 @@
 //! manylight: an offline renderer for the many-light problem.
 //!
-//! One render, stage by stage (each a plain function or a small type; see
-//! [`render::render`]):
+//! The modules in the order data flows through a render ([`render::render`]):
 //!
 //! ```text
-//! scene.toml | scene.pbrt | scene.xml ──scene::Scene::load──▶ Scene (triangles, materials, emitters, camera, VPL settings, warnings)
-//! Scene ──visibility::build(kind)──▶ Box<dyn Visibility>   (embree | bvh | brute)
-//! Scene + vis ──light::generate──▶ LightSet (omni / oriented / directional arrays)
-//! Scene + vis ──gather::trace──▶ GatherBuffer (gather points per pixel)
-//! solver::METHODS[name] ──flags → Settings──▶ Box<dyn Solver> ──render(Frame)──▶ Film + SolverStats
-//! Film + stats ──report::RenderReport──▶ out.exr (metadata) + PNG + stats JSON (output::Outputs, one commit)
+//! scene.toml | .pbrt | .xml ──scene::Scene::load──▶ Scene (triangles, materials, lights of every kind, camera, VPL settings)
+//! Scene ──solver::prepare──▶ Inputs: memory check, visibility backend (embree | bvh | exhaustive),
+//!                            VPLs (light::generate, or a file / preparation), gather points (gather::trace), clamp report
+//! solver::METHODS[name] ──flags → Settings──▶ solver::solve(inputs, settings, region) ──▶ Film + SolverStats
+//!                            (the method's solver, then the spot lights' direct light)
+//! Film + stats ──render::report──▶ out.exr (metadata) + PNG + stats JSON (output::Outputs, one commit)
 //! ```
 //!
-//! A method is a folder of [`solver`] plus a line of [`solver::METHODS`]; the cut methods
-//! share [`solver::cut`], the matrix methods [`solver::matrix`]. [`app`] holds the
-//! commands behind the binary's subcommands.
+//! 1. [`scene`]: scene files (TOML, pbrt-v4, Mitsuba, OBJ, PLY) become a [`scene::Scene`].
+//! 2. [`visibility`]: shadow rays and camera rays, batched (Embree, obvhs, exhaustive).
+//! 3. [`light`]: all illumination as VPLs, their trees and shading.
+//! 4. [`gather`]: the gather points of every pixel.
+//! 5. [`solver`]: the prepared inputs, one folder per method plus a line of
+//!    [`solver::METHODS`], and the one solve.
+//! 6. [`render`]: one whole render (the pilot of `--target-error`, auxiliary layers,
+//!    the statistics report).
+//! 7. [`film`]: images, their metrics and files; [`output`]: outputs written together or
+//!    not at all.
 //!
-//! [`aov`] adds auxiliary layers (cut size, error bound, albedo, normal, depth) to the EXR.
-//!
-//! [`part`] and [`prep`] split a render into parts that merge bit for bit (Slurm job
-//! arrays: `scripts/slurm/`); [`mod@reference`] is an independent path tracer; [`memory`]
-//! refuses renders that cannot fit before they allocate, and [`estimate`] measures a
-//! render's memory and time for a batch job's request.
-//!
-//! [`sweep`] runs methods over their accuracy knobs on shared inputs and [`plot`] draws
-//! error against time; `manylight bench` ([`mod@bench`]) prints the benchmark table.
+//! Around the pipeline: [`batch`] splits a render into parts that merge bit for bit (Slurm
+//! job arrays), [`sweep`] measures error against time, [`bench`] prints the benchmark
+//! tables, [`mod@reference`] is an independent path tracer, [`app`] and [`cli`] are the
+//! commands, and [`math`] and [`util`] serve every stage.
 //!
 //! Nothing below [`solver`] knows about the command line ([`cli`], [`app`]); nothing in
-//! [`scene`] or [`light`] imports from [`solver`].
+//! [`scene`] or [`light`] imports from [`solver`]; no two top-level modules import each
+//! other (`scripts/import-graph.py`).
 //!
 //! # Bibliography
 //!
@@ -70,31 +72,29 @@
 //!   motion blur by tracing each camera sample at its own shutter time ([`gather`],
 //!   [`visibility::motion`], [`scene::motion`]).
 
-pub mod aov;
+// The pipeline, in the order data flows (one group each, so that the order stays).
+pub mod scene;
+
+pub mod visibility;
+
+pub mod light;
+
+pub mod gather;
+
+pub mod solver;
+
+pub mod render;
+
+pub mod film;
+
+pub mod output;
+
+// Around it.
 pub mod app;
+pub mod batch;
 pub mod bench;
 pub mod cli;
-pub mod error;
-pub mod estimate;
-pub mod film;
-pub mod gather;
-pub mod input;
-pub mod light;
-pub mod limits;
-pub mod logging;
 pub mod math;
-pub mod memory;
-pub mod output;
-pub mod part;
-pub mod plot;
-pub mod pool;
-pub mod prep;
-pub mod provenance;
 pub mod reference;
-pub mod render;
-pub mod report;
-pub mod scene;
-pub mod solver;
 pub mod sweep;
-pub mod target;
-pub mod visibility;
+pub mod util;

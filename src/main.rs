@@ -48,26 +48,26 @@ fn main() -> ExitCode {
             });
             eprintln!(
                 "manylight: error: {} (see '{help}')",
-                manylight::logging::one_line(first.strip_prefix("error: ").unwrap_or(&first))
+                manylight::util::logging::one_line(first.strip_prefix("error: ").unwrap_or(&first))
             );
             return ExitCode::from(2);
         }
     };
     cli.propagate_quiet();
-    manylight::logging::init(cli.quiet, cli.verbose);
+    manylight::util::logging::init(cli.quiet, cli.verbose);
     match cli.threads {
         Some(n) => {
-            if let Err(e) = manylight::pool::init(n) {
+            if let Err(e) = manylight::util::pool::init(n) {
                 eprintln!(
                     "manylight: {}",
-                    manylight::logging::one_line(&e.to_string())
+                    manylight::util::logging::one_line(&e.to_string())
                 );
                 return ExitCode::from(2);
             }
         }
         // The default pool: all cores (an error here leaves rayon's own default).
         None => {
-            let _ = manylight::pool::init(0);
+            let _ = manylight::util::pool::init(0);
         }
     }
     let res = match cli.command {
@@ -125,7 +125,7 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!(
                 "manylight: error: {}",
-                manylight::logging::one_line(&e.to_string())
+                manylight::util::logging::one_line(&e.to_string())
             );
             ExitCode::from(app::exit_code(&e))
         }

@@ -26,8 +26,8 @@
 //! it takes effect once every output is in place: a run leaves either all its outputs or
 //! none of them.
 
-use crate::error::FilmError;
-pub use crate::error::WriteError;
+use crate::util::error::FilmError;
+pub use crate::util::error::WriteError;
 use std::ffi::OsString;
 use std::fs;
 use std::io;

@@ -312,7 +312,7 @@ fn huge_vpl_and_prep_files_are_refused_at_load() {
     // The same lights inside a preparation made for this scene.
     let loaded = manylight::scene::Scene::load(&scene, &Default::default()).expect("scene");
     let prep = dir.join("huge.prep");
-    manylight::prep::save(&prep, &loaded, &huge, None).expect("save prep");
+    manylight::batch::prep::save(&prep, &loaded, &huge, None).expect("save prep");
     let res = render(
         &scene,
         &out,

@@ -21,7 +21,7 @@ fn scene(body: &str) -> String {
     format!("<scene version=\"3.0.0\">\n{CAM}{body}\n</scene>\n")
 }
 
-fn load_in(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
+fn load_in(dir: &Path, text: &str) -> manylight::util::error::Result<Scene> {
     load_as(dir, "scene.xml", text)
 }
 
@@ -178,7 +178,7 @@ fn the_camera_looks_as_mitsuba_does_and_film_sampler_integrator_are_defaults() {
         "<scene version=\"3.0.0\"><sensor type=\"perspective\"/></scene>",
     );
     assert_eq!((s.spp, s.camera.width, s.camera.height), (4, 768, 576));
-    assert_eq!(s.vpl.max_bounces, manylight::limits::MAX_BOUNCES);
+    assert_eq!(s.vpl.max_bounces, manylight::util::limits::MAX_BOUNCES);
     let want = 2.0 * ((18f32 / 50.0).atan() * 1.0).to_degrees();
     let want_y = 2.0
         * ((want / 2.0).to_radians().tan() * 576.0 / 768.0)

@@ -11,13 +11,13 @@
 
 use crate::common::repo;
 use crate::common::scratch;
-use manylight::error::Error;
-use manylight::film::{self, Film};
+use manylight::batch::part;
+use manylight::film::{self, region, Film};
 use manylight::light::io as vpl_io;
 use manylight::light::tree::LightTrees;
 use manylight::light::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
-use manylight::part;
 use manylight::scene::{Overrides, Scene};
+use manylight::util::error::Error;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc, Mutex};
@@ -545,7 +545,7 @@ fn check_scene(s: &Scene) -> Oracle {
 }
 
 /// Loads a scene and judges the outcome.
-fn judge_scene(r: manylight::error::Result<Scene>, dir: &Path) -> Oracle {
+fn judge_scene(r: manylight::util::error::Result<Scene>, dir: &Path) -> Oracle {
     match r {
         Ok(s) => check_scene(&s),
         Err(e) => input_error(&e, dir),
@@ -989,13 +989,13 @@ fn prep_file_mutations() {
     std::fs::write(&scene_path, OBJ_SCENE).expect("scene");
     let scene = Scene::load(&scene_path, &Overrides::default()).expect("scene");
     let set = light_set();
-    let trees = manylight::prep::build_trees(&scene, &set);
+    let trees = manylight::batch::prep::build_trees(&scene, &set);
     let path = dir.join("p.prep");
-    manylight::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
+    manylight::batch::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
     let with_trees = std::fs::read(&path).expect("read");
-    manylight::prep::save(&path, &scene, &set, None).expect("save");
+    manylight::batch::prep::save(&path, &scene, &set, None).expect("save");
     let without = std::fs::read(&path).expect("read");
-    assert!(manylight::prep::load(&path, &scene).is_ok());
+    assert!(manylight::batch::prep::load(&path, &scene).is_ok());
     let original = with_trees.clone();
     fuzz(
         "prep",
@@ -1010,7 +1010,7 @@ fn prep_file_mutations() {
                 fix_prep(&mut b, &original);
             }
             std::fs::write(&path, &b).map_err(|e| e.to_string())?;
-            match manylight::prep::load(&path, &scene) {
+            match manylight::batch::prep::load(&path, &scene) {
                 Ok((set, trees)) => {
                     check_set(&set)?;
                     match trees {
@@ -1064,7 +1064,7 @@ fn exr_mutations() {
 
 /// The metadata of part `k` of 2 of an 8×6 render.
 fn part_meta(k: usize) -> Vec<(String, String)> {
-    let mut m = part::part_metadata(part::partition(8, 6, k, 2), k, 2, (8, 6));
+    let mut m = part::part_metadata(region::partition(8, 6, k, 2), k, 2, (8, 6));
     for (name, value) in [
         (part::keys::SCENE_HASH, "00ff"),
         (part::keys::VPL_HASH, "1234"),
@@ -1107,7 +1107,12 @@ fn merge_mutations() {
     let dir = scratch("mutation_merge");
     let full = film(8, 6);
     let parts: Vec<(Film, Vec<(String, String)>)> = (0..2)
-        .map(|k| (part::crop(&full, part::partition(8, 6, k, 2)), part_meta(k)))
+        .map(|k| {
+            (
+                region::crop(&full, region::partition(8, 6, k, 2)),
+                part_meta(k),
+            )
+        })
         .collect();
     let paths: Vec<PathBuf> = (0..2).map(|k| dir.join(format!("p{k}.exr"))).collect();
     let bytes: Vec<Vec<u8>> = parts
@@ -1215,7 +1220,7 @@ fn hdr_environment_map_mutations() {
 // Regression cases: the smallest form of each input the fuzzing above found mishandled.
 
 /// Asserts that `r` is an input error on one line naming `file` (and `needle`).
-fn assert_names<T>(r: manylight::error::Result<T>, file: &str, needle: &str) {
+fn assert_names<T>(r: manylight::util::error::Result<T>, file: &str, needle: &str) {
     match r {
         Ok(_) => panic!("accepted; expected an error naming {file}"),
         Err(e) => {
@@ -1236,7 +1241,7 @@ fn merge_refuses_absurd_part_counts_on_one_line() {
     let full = film(8, 6);
     let paths: Vec<PathBuf> = (0..2).map(|k| dir.join(format!("p{k}.exr"))).collect();
     let write = |k: usize, m: &[(String, String)]| {
-        let f = part::crop(&full, part::partition(8, 6, k, 2));
+        let f = region::crop(&full, region::partition(8, 6, k, 2));
         film::write_exr(&paths[k], &f, m).expect("write");
     };
     let set = |m: &mut Vec<(String, String)>, key: &str, v: &str| {
@@ -1316,9 +1321,9 @@ fn prep_with_non_finite_tree_node_is_refused() {
     std::fs::write(&scene_path, OBJ_SCENE).expect("scene");
     let scene = Scene::load(&scene_path, &Overrides::default()).expect("scene");
     let set = light_set();
-    let trees = manylight::prep::build_trees(&scene, &set);
+    let trees = manylight::batch::prep::build_trees(&scene, &set);
     let path = dir.join("p.prep");
-    manylight::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
+    manylight::batch::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
     let mut b = std::fs::read(&path).expect("read");
     let original = b.clone();
     // The first omni node's intensity (floats 10..13 of the node after two u64 headers).
@@ -1327,7 +1332,11 @@ fn prep_with_non_finite_tree_node_is_refused() {
     b[node + 44..node + 48].copy_from_slice(&f32::NAN.to_le_bytes());
     fix_prep(&mut b, &original);
     std::fs::write(&path, &b).expect("write");
-    assert_names(manylight::prep::load(&path, &scene), "p.prep", "node 0");
+    assert_names(
+        manylight::batch::prep::load(&path, &scene),
+        "p.prep",
+        "node 0",
+    );
 }
 
 /// A 600-byte EXR (found by `exr_mutations`) whose header claims millions of pixels made

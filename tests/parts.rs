@@ -7,10 +7,10 @@
 use crate::common::*;
 use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
+use manylight::film::region::{partition, Region};
 use manylight::film::{
     read_exr, read_exr_metadata, write_exr, write_exr_image, ExrImage, Film, Window,
 };
-use manylight::part::{partition, Region};
 use manylight::render::RenderConfig;
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightslice::LightSliceSettings;
@@ -272,7 +272,7 @@ fn estimate_measures_a_part_for_every_solver() {
         let mut cfg = RenderConfig::new(&scene, small_settings(method), fast_backend());
         cfg.inputs.spp = 1;
         cfg.region = Some(partition(24, 40, 1, 2));
-        let e = manylight::estimate::measure(&scene, &cfg, 0.25).expect(method.name);
+        let e = manylight::render::estimate::measure(&scene, &cfg, 0.25).expect(method.name);
         // Rows 20..40: 16 rows from row 20 (row 16, the multiple of 16 below the middle,
         // lies outside the part).
         assert_eq!(e.pilot.rows, [20, 36], "{}", method.name);

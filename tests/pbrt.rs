@@ -27,7 +27,7 @@ pub(crate) fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 /// Loads `text` written as `dir/name` (the extension picks the importer).
-pub(crate) fn load_as(dir: &Path, name: &str, text: &str) -> manylight::error::Result<Scene> {
+pub(crate) fn load_as(dir: &Path, name: &str, text: &str) -> manylight::util::error::Result<Scene> {
     Scene::load(&write(dir, name, text), &Overrides::default())
 }
 
@@ -40,7 +40,7 @@ pub(crate) fn load_ok(test: &str, name: &str, text: &str) -> Scene {
     }
 }
 
-fn load_in(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
+fn load_in(dir: &Path, text: &str) -> manylight::util::error::Result<Scene> {
     load_as(dir, "scene.pbrt", text)
 }
 
@@ -536,7 +536,7 @@ fn missing_ply_names_the_mesh_and_the_statement() {
 }
 
 /// Loads `text` as `dir/scene.pbrt` with `--lenient`.
-fn load_lenient(dir: &Path, text: &str) -> manylight::error::Result<Scene> {
+fn load_lenient(dir: &Path, text: &str) -> manylight::util::error::Result<Scene> {
     let ov = Overrides {
         lenient: true,
         ..Overrides::default()

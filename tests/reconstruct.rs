@@ -6,8 +6,8 @@
 use crate::common::*;
 use crate::common::{manylight, scratch};
 use indicatif::ProgressBar;
+use manylight::film::region::{partition, Region};
 use manylight::film::{metrics, Film};
-use manylight::part::{partition, Region};
 use manylight::scene::{Overrides, Scene};
 use manylight::solver::lightcuts::reconstruct::ReconstructSettings;
 use manylight::solver::lightcuts::LightcutsSettings;

@@ -57,7 +57,7 @@ fn num(row: &HashMap<String, String>, key: &str) -> f64 {
 
 fn check_png(path: &Path) {
     let img = image::open(path).expect("plot opens as an image");
-    let (w, h) = manylight::plot::SIZE;
+    let (w, h) = manylight::sweep::plot::SIZE;
     assert_eq!((img.width(), img.height()), (w, h));
     // Something was drawn: not a blank canvas.
     let rgb = img.to_rgb8();

@@ -13,7 +13,8 @@ fn the_chosen_knob_meets_the_target_for_every_method() {
     let target = 0.02;
     for m in METHODS {
         let base = (m.defaults)();
-        let (chosen, report) = manylight::target::choose(&g, base.as_ref(), target).expect("pilot");
+        let (chosen, report) =
+            manylight::render::target::choose(&g, base.as_ref(), target).expect("pilot");
         let f = p.solve(&g, chosen.as_ref());
         let achieved = metrics::diff(&f, &exact).expect("size").mean_rel_error;
         eprintln!(

@@ -1,9 +1,9 @@
 //! `manylight diff`.
 
 use super::check_images;
-use crate::error::{Error, Result};
 use crate::film::{self, metrics};
 use crate::output::{Kind, Outputs};
+use crate::util::error::{Error, Result};
 use std::path::Path;
 
 /// `diff --exact`: bit identity of the pixel data.

@@ -1,7 +1,7 @@
 //! `manylight info`.
 
-use crate::error::Result;
 use crate::scene::{Overrides, Scene};
+use crate::util::error::Result;
 use std::path::Path;
 
 pub fn run(path: &Path, strict: bool, lenient: bool) -> Result<()> {

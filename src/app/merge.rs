@@ -1,10 +1,10 @@
 //! `manylight merge`.
 
 use super::file_name;
-use crate::error::Result;
 use crate::film;
-use crate::memory;
 use crate::output::{Kind, Outputs};
+use crate::util::error::Result;
+use crate::util::memory;
 use std::path::{Path, PathBuf};
 
 pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
@@ -37,7 +37,7 @@ pub fn run(parts: &[PathBuf], out: &Path, png: Option<&Path>) -> Result<()> {
     if let Some(first) = parts.first() {
         memory::check_for(&e, "this merge", first)?;
     }
-    let merged = crate::part::merge(parts)?;
+    let merged = crate::batch::part::merge(parts)?;
     let image = film::ExrImage {
         film: &merged.film,
         window: None,

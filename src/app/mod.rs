@@ -20,9 +20,9 @@ pub mod render;
 pub mod sweep;
 
 use crate::cli::BackendArg;
-use crate::error::{Error, Result};
 use crate::film;
-use crate::memory;
+use crate::util::error::{Error, Result};
+use crate::util::memory;
 use crate::visibility::{self, BackendKind};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -59,7 +59,7 @@ pub fn exit_code(e: &Error) -> u8 {
 pub fn backend_kind(arg: Option<BackendArg>, quiet: bool) -> Result<BackendKind> {
     Ok(match arg {
         Some(BackendArg::Embree) if !visibility::embree_available() => {
-            return Err(Error::Backend(visibility::BackendError::EmbreeUnavailable))
+            return Err(visibility::BackendError::EmbreeUnavailable.into())
         }
         Some(BackendArg::Embree) => BackendKind::Embree,
         Some(BackendArg::Bvh) => BackendKind::Bvh,

@@ -2,12 +2,12 @@
 
 use super::backend_kind;
 use crate::cli::PrepareArgs;
-use crate::error::Result;
 use crate::light::OrientedVpl;
-use crate::memory;
 use crate::output::{Kind, Outputs};
 use crate::scene::Scene;
 use crate::solver::inputs;
+use crate::util::error::Result;
+use crate::util::memory;
 use std::path::PathBuf;
 
 pub fn run(a: &PrepareArgs) -> Result<()> {
@@ -37,8 +37,8 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     let (lights, generate, _) = inputs::lights(&scene, vis.as_ref(), inputs::VplSource::Generate)?;
     let trees = a
         .light_tree
-        .then(|| crate::prep::build_trees(&scene, &lights));
-    crate::prep::stage(&mut files, &a.out, &scene, &lights, trees.as_ref())?;
+        .then(|| crate::batch::prep::build_trees(&scene, &lights));
+    crate::batch::prep::stage(&mut files, &a.out, &scene, &lights, trees.as_ref())?;
     files.commit()?;
     if !a.quiet {
         log::info!(
@@ -51,7 +51,7 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
             },
             t.elapsed().as_secs_f64(),
             generate.time_s,
-            crate::prep::scene_hash(&scene),
+            crate::batch::prep::scene_hash(&scene),
             a.out.display()
         );
     }

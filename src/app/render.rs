@@ -3,14 +3,14 @@
 
 use super::{backend_kind, progress_bar, stats_file};
 use crate::cli::RenderArgs;
-use crate::error::{Error, Result};
 use crate::film;
 use crate::output::{Kind, Outputs};
+use crate::render::report::RenderReport;
 use crate::render::{self, RenderConfig, RenderOutput};
-use crate::report::RenderReport;
 use crate::scene::Scene;
 use crate::solver::cut::spot::SpotMode;
 use crate::solver::{Method, VplSource, METHODS};
+use crate::util::error::{Error, Result};
 use std::path::PathBuf;
 
 /// `--method`, else the scene's `[render] method` (an unknown name is an error at its
@@ -86,7 +86,7 @@ pub struct RenderJob<'a> {
     png: Option<PathBuf>,
     files: Outputs,
     /// The digests of every input, taken before the render.
-    inputs: Vec<crate::provenance::InputHash>,
+    inputs: Vec<crate::util::provenance::InputHash>,
 }
 
 impl<'a> RenderJob<'a> {
@@ -138,7 +138,7 @@ impl<'a> RenderJob<'a> {
             }
         }
         let aovs = match &a.aovs {
-            Some(text) => crate::aov::Aov::parse_list(text).map_err(Error::Usage)?,
+            Some(text) => crate::render::aov::Aov::parse_list(text).map_err(Error::Usage)?,
             None => Vec::new(),
         };
         for aov in &aovs {
@@ -150,7 +150,7 @@ impl<'a> RenderJob<'a> {
                     "--aovs {}: method {} has no {}; it needs --method {}",
                     aov.name(),
                     method.name,
-                    if *aov == crate::aov::Aov::Cut {
+                    if *aov == crate::render::aov::Aov::Cut {
                         "cuts"
                     } else {
                         "error bound"
@@ -162,7 +162,7 @@ impl<'a> RenderJob<'a> {
         let part = a
             .part
             .as_deref()
-            .map(|t| crate::part::parse_part(t, scene.camera.height))
+            .map(|t| crate::batch::part::parse_part(t, scene.camera.height))
             .transpose()?;
         if part.is_some() && (a.cut_image.is_some() || a.bound_image.is_some()) {
             return Err(Error::Usage(
@@ -177,7 +177,7 @@ impl<'a> RenderJob<'a> {
             (None, Some(p)) => VplSource::File(p.clone()),
             (None, None) => VplSource::Generate,
         };
-        cfg.region = part.map(|(k, n)| crate::part::partition(w, h, k, n));
+        cfg.region = part.map(|(k, n)| crate::film::region::partition(w, h, k, n));
         cfg.target_error = target_error(a.target_error)?;
         cfg.aovs = aovs;
         let png = match &target {
@@ -222,7 +222,7 @@ impl<'a> RenderJob<'a> {
             .chain(&a.load_prep)
             .map(PathBuf::as_path)
             .collect();
-        let inputs = crate::provenance::hash_inputs(&paths)?;
+        let inputs = crate::util::provenance::hash_inputs(&paths)?;
         Ok(RenderJob {
             inputs,
             args: a,
@@ -272,7 +272,7 @@ impl<'a> RenderJob<'a> {
         ));
         let out = render::render(scene, &self.cfg, &pb)?;
         pb.finish_and_clear();
-        let provenance = crate::provenance::Provenance::new(self.start, self.inputs.clone());
+        let provenance = crate::util::provenance::Provenance::new(self.start, self.inputs.clone());
         let report = RenderReport::new(scene, &self.cfg, &out, a.part.clone(), provenance);
         let meta = self.metadata(&report, &out);
         let files = &mut self.files;
@@ -338,10 +338,10 @@ impl<'a> RenderJob<'a> {
     /// The EXR metadata: the report's keys, plus what decides the pixel values (so that
     /// `merge` can refuse parts of other renders) and a part's region.
     fn metadata(&self, report: &RenderReport, out: &RenderOutput) -> Vec<(String, String)> {
-        use crate::part::keys;
+        use crate::batch::part::keys;
         let (scene, cfg) = (&self.scene, &self.cfg);
         let mut meta = report.exr_metadata();
-        let config = crate::part::Fnv::default()
+        let config = crate::batch::part::Fnv::default()
             .str(out.settings.method().name)
             .str(&out.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
@@ -350,17 +350,17 @@ impl<'a> RenderJob<'a> {
             .hex();
         meta.push((
             keys::SCENE_HASH.into(),
-            format!("{:016x}", crate::prep::scene_hash(scene)),
+            format!("{:016x}", crate::batch::prep::scene_hash(scene)),
         ));
         meta.push((
             keys::VPL_HASH.into(),
-            format!("{:016x}", crate::prep::vpl_hash(&out.lights)),
+            format!("{:016x}", crate::batch::prep::vpl_hash(&out.lights)),
         ));
         meta.push((keys::CONFIG.into(), config));
         meta.push((REQUEST.into(), self.request_hash()));
         if let (Some((k, n)), Some(r)) = (self.part, cfg.region) {
             let size = (scene.camera.width, scene.camera.height);
-            meta.extend(crate::part::part_metadata(r, k, n, size));
+            meta.extend(crate::batch::part::part_metadata(r, k, n, size));
         }
         meta
     }
@@ -373,13 +373,16 @@ const REQUEST: &str = "manylight.request_hash";
 impl RenderJob<'_> {
     fn request_hash(&self) -> String {
         let cfg = &self.cfg;
-        let mut h = crate::part::Fnv::default()
+        let mut h = crate::batch::part::Fnv::default()
             .str(cfg.settings.method().name)
             .str(&cfg.settings.to_json().to_string())
             .str(&format!("{:?}", cfg.spot_mode()))
             .str(&cfg.inputs.spp.to_string())
             .str(&cfg.backend.to_string())
-            .str(&format!("{:016x}", crate::prep::scene_hash(&self.scene)))
+            .str(&format!(
+                "{:016x}",
+                crate::batch::prep::scene_hash(&self.scene)
+            ))
             .str(&format!("{:?} {:?}", self.part, cfg.target_error));
         // Only when asked for, so that parts made before the flag existed stay up to date.
         if !cfg.aovs.is_empty() {
@@ -401,8 +404,8 @@ impl RenderJob<'_> {
         let part = self.part.map(|(k, n)| (k.to_string(), n.to_string()));
         get(REQUEST) == Some(self.request_hash().as_str())
             && part.is_some_and(|(k, n)| {
-                get(crate::part::keys::K) == Some(k.as_str())
-                    && get(crate::part::keys::N) == Some(n.as_str())
+                get(crate::batch::part::keys::K) == Some(k.as_str())
+                    && get(crate::batch::part::keys::N) == Some(n.as_str())
             })
     }
 }
@@ -416,18 +419,18 @@ struct EstimateFile<'a> {
     method: &'static str,
     part: Option<&'a str>,
     #[serde(flatten)]
-    estimate: &'a crate::estimate::Estimate,
+    estimate: &'a crate::render::estimate::Estimate,
 }
 
 impl RenderJob<'_> {
-    /// `--estimate`: measures this render ([`crate::estimate`]) and writes the JSON to
+    /// `--estimate`: measures this render ([`crate::render::estimate`]) and writes the JSON to
     /// `path` (`-`: standard output); logs a one-line summary.
     fn estimate(mut self, path: &std::path::Path) -> Result<()> {
         let start_s = self.started.elapsed().as_secs_f64();
-        let e = crate::estimate::measure(&self.scene, &self.cfg, start_s)?;
+        let e = crate::render::estimate::measure(&self.scene, &self.cfg, start_s)?;
         let file = EstimateFile {
             version: 1,
-            scene: crate::provenance::escape_path(&self.scene.path),
+            scene: crate::util::provenance::escape_path(&self.scene.path),
             method: self.cfg.settings.method().name,
             part: self.args.part.as_deref(),
             estimate: &e,
@@ -447,8 +450,8 @@ impl RenderJob<'_> {
         }
         log::info!(
             "estimate: {} of memory (pilot peak {}), {:.1} s on {} threads ({} pixels; pilot rows {}..{})",
-            crate::memory::human(e.memory_bytes),
-            e.peak_rss_bytes.map_or("unknown".into(), crate::memory::human),
+            crate::util::memory::human(e.memory_bytes),
+            e.peak_rss_bytes.map_or("unknown".into(), crate::util::memory::human),
             e.seconds,
             e.threads,
             e.pixels,

@@ -2,11 +2,11 @@
 
 use super::{backend_kind, progress_bar};
 use crate::cli::SweepArgs;
-use crate::error::{Error, Result};
 use crate::film;
 use crate::output::{Kind, Outputs};
 use crate::scene::Scene;
 use crate::solver::{Backend, Method, Prepare, VplSource};
+use crate::util::error::{Error, Result};
 use std::path::PathBuf;
 
 /// `lightcuts=0.01,0.02` → (method, values).
@@ -155,7 +155,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             ("manylight.sweep".to_string(), what),
             (
                 "manylight.scene".to_string(),
-                crate::provenance::escape_path(&a.scene),
+                crate::util::provenance::escape_path(&a.scene),
             ),
             ("manylight.seed".to_string(), scene.vpl.seed.to_string()),
             ("manylight.vpls".to_string(), lights.len().to_string()),
@@ -191,10 +191,10 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         )?;
     }
     crate::sweep::stage_csv(&mut files, &csv, &out.results)?;
-    let series: Vec<crate::plot::Series> = a
+    let series: Vec<crate::sweep::plot::Series> = a
         .methods
         .iter()
-        .map(|&m| crate::plot::Series {
+        .map(|&m| crate::sweep::plot::Series {
             label: match &m.knob {
                 Some(k) => format!("{m} (over {})", k.name),
                 None => m.to_string(),
@@ -220,7 +220,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         rayon::current_num_threads()
     );
     let labelled =
-        crate::plot::error_vs_time_png(&mut files, &png, &title, a.metric.label(), &series)?;
+        crate::sweep::plot::error_vs_time_png(&mut files, &png, &title, a.metric.label(), &series)?;
     files.commit()?;
     if !a.quiet {
         if !labelled {

@@ -52,7 +52,7 @@ pub fn section(
     scenes: &[BenchScene],
     opts: &Options,
     backend: BackendKind,
-) -> crate::error::Result<String> {
+) -> crate::util::error::Result<String> {
     let vpls = if opts.quick { 3000 } else { 10_000 };
     let mut runs: Vec<sweep::Run> = FRACTIONS
         .iter()
@@ -106,12 +106,12 @@ pub fn section(
             files.declare(&csv, crate::output::Kind::Csv)?;
             files.declare(&png, crate::output::Kind::Png)?;
             sweep::stage_csv(&mut files, &csv, &out.results)?;
-            let series: Vec<crate::plot::Series> = [
+            let series: Vec<crate::sweep::plot::Series> = [
                 &crate::solver::brute::METHOD,
                 &crate::solver::lightcuts::METHOD,
             ]
             .iter()
-            .map(|&m| crate::plot::Series {
+            .map(|&m| crate::sweep::plot::Series {
                 label: format!(
                     "{m} (over {})",
                     m.knob.as_ref().map_or("default", |k| k.name)
@@ -133,7 +133,7 @@ pub fn section(
                 inputs.vis().name(),
                 rayon::current_num_threads()
             );
-            crate::plot::error_vs_time_png(
+            crate::sweep::plot::error_vs_time_png(
                 &mut files,
                 &png,
                 &title,

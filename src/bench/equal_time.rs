@@ -189,7 +189,7 @@ pub fn render(
     scene: &Scene,
     vis: &dyn Visibility,
     plan: &Plan,
-) -> crate::error::Result<(Film, f64)> {
+) -> crate::util::error::Result<(Film, f64)> {
     let t = Instant::now();
     match &plan.settings {
         None => {
@@ -292,7 +292,7 @@ pub fn reference(
     vis: &dyn Visibility,
     path: Option<&Path>,
     budget_s: f64,
-) -> crate::error::Result<Reference> {
+) -> crate::util::error::Result<Reference> {
     if let Some(p) = path.filter(|p| p.is_file()) {
         let meta = crate::film::read_exr_metadata(p)?;
         let get = |k: &str| meta.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
@@ -449,7 +449,11 @@ fn scenes(tmp: &Path, w: usize, h: usize, notes: &mut String) -> Vec<BenchScene>
 }
 
 /// The section's Markdown; CSV, plots, references and images under `opts.out` when set.
-pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error::Result<String> {
+pub fn section(
+    tmp: &Path,
+    opts: &Options,
+    backend: BackendKind,
+) -> crate::util::error::Result<String> {
     let (w, h) = if opts.quick { (96, 54) } else { (320, 180) };
     let budgets: &[f64] = if opts.quick { &QUICK_BUDGETS } else { &BUDGETS };
     let ref_budget = if opts.quick {
@@ -526,7 +530,7 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
                     }
                 }
                 let m = metrics::diff(&film, &r.film)
-                    .map_err(|e| crate::error::Error::Usage(format!("equal-time: {e}")))?;
+                    .map_err(|e| crate::util::error::Error::Usage(format!("equal-time: {e}")))?;
                 let clean = (m.rel_rmse.powi(2) - r.noise_rel_mse).max(0.0).sqrt();
                 let bias = luminance(m.mean_rgb_a) / luminance(m.mean_rgb_b) - 1.0;
                 if let Some(dir) = &opts.out {
@@ -611,10 +615,10 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
                         && (o.time_s < r.time_s || o.metrics.rel_rmse < r.metrics.rel_rmse)
                 })
             };
-            let mut series: Vec<crate::plot::Series> = Vec::new();
+            let mut series: Vec<crate::sweep::plot::Series> = Vec::new();
             for c in entries() {
                 let label = c.label();
-                series.push(crate::plot::Series {
+                series.push(crate::sweep::plot::Series {
                     points: scene_rows
                         .iter()
                         .filter(|r| r.contender == label)
@@ -627,7 +631,7 @@ pub fn section(tmp: &Path, opts: &Options, backend: BackendKind) -> crate::error
                 "{}: {w}x{h}, {BOUNCES} bounces, against {} spp path tracing",
                 s.name, r.spp
             );
-            crate::plot::error_vs_time_png_with(
+            crate::sweep::plot::error_vs_time_png_with(
                 &mut files,
                 &png,
                 &title,

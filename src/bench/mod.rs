@@ -89,7 +89,7 @@ pub fn sponza(dir: &Path) -> Option<PathBuf> {
     Some(p)
 }
 
-pub use crate::memory::{current_rss, peak_rss, reset_peak_rss};
+pub use crate::util::memory::{current_rss, peak_rss, reset_peak_rss};
 
 /// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), or `n/a`: on a shared
 /// machine they say how much to trust the timings.
@@ -236,7 +236,7 @@ impl Table {
 
 /// Runs the whole suite; `emit` receives each finished section (Markdown) as it is done.
 /// Returns the whole report.
-pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::error::Result<String> {
+pub fn run(opts: &Options, mut emit: impl FnMut(&str)) -> crate::util::error::Result<String> {
     let tmp = std::env::temp_dir().join(format!("manylight-bench-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&tmp);
     let mut report = String::new();

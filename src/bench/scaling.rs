@@ -6,7 +6,7 @@
 //! extrapolated by the pixel ratio (marked *), and Lightcuts' error is measured on the
 //! sampled pixels. Peak memory is the process's peak resident set over the row (VPLs,
 //! light trees, both renders), reset before each row where Linux allows
-//! ([`crate::memory::reset_peak_rss`]); otherwise it is the peak so far.
+//! ([`crate::util::memory::reset_peak_rss`]); otherwise it is the peak so far.
 
 use super::{current_rss, median, mib, peak_rss, reset_peak_rss, BenchScene, Options, Table};
 use crate::film::metrics;

@@ -1,5 +1,5 @@
 //! Requested against achieved error: every method with `--target-error` on every scene,
-//! against brute force over the same VPLs and gather points ([`crate::target`]).
+//! against brute force over the same VPLs and gather points ([`crate::render::target`]).
 //!
 //! Per (scene, method): the knob the pilot chose, the pilot's estimate and its 95%
 //! interval, the full image's achieved mean relative error, whether it lies in the
@@ -33,7 +33,7 @@ pub fn section(
     scenes: &[BenchScene],
     opts: &Options,
     backend: BackendKind,
-) -> crate::error::Result<String> {
+) -> crate::util::error::Result<String> {
     let vpls = if opts.quick { 2000 } else { 5000 };
     let hidden = ProgressBar::hidden();
     let mut t = Table::new(&[
@@ -63,7 +63,7 @@ pub fn section(
             )?;
             let Some(p) = &out.pilot else { continue };
             let achieved = metrics::diff(&out.film, &reference.film)
-                .map_err(|e| crate::error::Error::Usage(e.to_string()))?
+                .map_err(|e| crate::util::error::Error::Usage(e.to_string()))?
                 .mean_rel_error;
             let ok = p.ci95[0] - 1e-5 <= achieved && achieved <= p.ci95[1] + 1e-5;
             pairs += 1;

@@ -60,31 +60,31 @@ fn main() -> ExitCode {
             let first = text.lines().next().unwrap_or_default();
             eprintln!(
                 "pathtrace: error: {} (see 'pathtrace --help')",
-                manylight::logging::one_line(first.strip_prefix("error: ").unwrap_or(first))
+                manylight::util::logging::one_line(first.strip_prefix("error: ").unwrap_or(first))
             );
             return ExitCode::from(2);
         }
     };
-    manylight::logging::init(a.quiet, a.verbose);
+    manylight::util::logging::init(a.quiet, a.verbose);
     let ov = Overrides {
         width: a.width,
         height: a.height,
         bounces: a.bounces,
         ..Default::default()
     };
-    let run = || -> manylight::error::Result<()> {
+    let run = || -> manylight::util::error::Result<()> {
         if a.spp == 0 {
-            return Err(manylight::error::Error::Usage(
+            return Err(manylight::util::error::Error::Usage(
                 "--spp must be at least 1".into(),
             ));
         }
         let scene = Scene::load(&a.scene, &ov)?;
         let pixels = scene.camera.width as u64 * scene.camera.height as u64;
         let mut e = scene.memory.clone();
-        e.add("images", manylight::memory::images_bytes(pixels));
-        manylight::memory::check_for(&e, "this path trace", &a.scene)?;
+        e.add("images", manylight::util::memory::images_bytes(pixels));
+        manylight::util::memory::check_for(&e, "this path trace", &a.scene)?;
         if scene.medium.is_some() {
-            return Err(manylight::error::Error::input(
+            return Err(manylight::util::error::Error::input(
                 &a.scene,
                 None,
                 "pathtrace does not simulate participating media ([[medium]])",
@@ -122,7 +122,7 @@ fn main() -> ExitCode {
             ("manylight.spp".to_string(), a.spp.to_string()),
             (
                 "manylight.scene".to_string(),
-                manylight::provenance::escape_path(&a.scene),
+                manylight::util::provenance::escape_path(&a.scene),
             ),
         ];
         manylight::film::stage_exr(&mut files, &a.out, &film, &meta)?;
@@ -145,7 +145,7 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!(
                 "pathtrace: error: {}",
-                manylight::logging::one_line(&e.to_string())
+                manylight::util::logging::one_line(&e.to_string())
             );
             ExitCode::from(2)
         }

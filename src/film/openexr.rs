@@ -428,8 +428,8 @@ pub fn exr_dimensions(path: &Path) -> Result<(usize, usize), FilmError> {
 /// Reads only the headers; a missing file is an I/O error, anything else an EXR error.
 fn read_meta(path: &Path) -> Result<MetaData, FilmError> {
     // Open the file ourselves so "not found" arrives as an io::Error with its kind intact.
-    crate::input::regular_file(path).map_err(|r| match r {
-        crate::input::Refusal::Io(e) => FilmError::io(path, "open", e),
+    crate::util::input::regular_file(path).map_err(|r| match r {
+        crate::util::input::Refusal::Io(e) => FilmError::io(path, "open", e),
         not_regular => FilmError::invalid(path, not_regular.to_string()),
     })?;
     let file = fs::File::open(path).map_err(|e| FilmError::io(path, "open", e))?;

@@ -16,11 +16,11 @@
 //! rendered image ([`ClampReport::finish`]).
 
 use super::LightSet;
+use crate::film::region::Region;
 use crate::film::Film;
 use crate::gather::{GatherBuffer, GatherPoint};
 use crate::light::shading::ShadeCtx;
 use crate::math::luminance;
-use crate::part::Region;
 use crate::scene::Scene;
 use crate::visibility::{Ray, Visibility};
 use glam::Vec3;

@@ -13,7 +13,7 @@
 //! | 24 each | directional: direction xyz (of travel), irradiance rgb (`f32`, W/m²) |
 
 use super::{DirectionalVpl, LightSet, OmniVpl, OrientedVpl};
-use crate::error::{Error, Result};
+use crate::util::error::{Error, Result};
 use glam::Vec3;
 use std::io::Write;
 use std::path::Path;
@@ -69,7 +69,7 @@ pub fn encode(set: &LightSet) -> Vec<u8> {
 
 /// Reads a set written by [`save`]; a short, corrupt or non-finite file is an input error.
 pub fn load(path: &Path) -> Result<LightSet> {
-    let bytes = crate::input::read(path)?;
+    let bytes = crate::util::input::read(path)?;
     decode(&bytes, path)
 }
 
@@ -153,9 +153,9 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<LightSet> {
         return Err(bad("an intensity is negative"));
     }
     // Finite values beyond these bounds overflow the renderer's sums and squared
-    // distances ([`crate::limits`]); the first offending light is named.
-    use crate::limits::{emission_ok, emission_rule, position_ok, position_rule};
-    let max = crate::limits::MAX_VPL_INTENSITY;
+    // distances ([`crate::util::limits`]); the first offending light is named.
+    use crate::util::limits::{emission_ok, emission_rule, position_ok, position_rule};
+    let max = crate::util::limits::MAX_VPL_INTENSITY;
     let lights = set
         .omni
         .iter()

@@ -588,7 +588,7 @@ impl LightTrees {
 /// Light-tree bytes over `lights` leaves (a binary tree of `2n − 1` nodes), for memory
 /// estimates.
 pub fn light_tree_bytes(lights: u64) -> u64 {
-    crate::memory::bytes::<LightNode>(lights.saturating_mul(2))
+    crate::util::memory::bytes::<LightNode>(lights.saturating_mul(2))
 }
 
 #[cfg(test)]

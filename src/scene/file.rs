@@ -39,7 +39,7 @@
 //! seed = 1
 //! ```
 
-use crate::error::{line_of, Error, Result};
+use crate::util::error::{line_of, Error, Result};
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -249,7 +249,7 @@ fn default_seed() -> Spanned<i64> {
 /// Reads and parses the scene file (syntax, types and unknown keys only; values are
 /// validated by the caller through [`Checker`]).
 pub fn parse(path: &Path) -> Result<(SceneFile, String)> {
-    let text = crate::input::read_to_string(path)?;
+    let text = crate::util::input::read_to_string(path)?;
     parse_str(path, text)
 }
 

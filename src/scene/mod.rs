@@ -31,8 +31,8 @@ pub use obj::TriShading;
 pub use parts::SceneParts;
 pub use specular::Specular;
 
-use crate::error::{line_of, Error, Result};
 use crate::math::{Aabb, Rgb};
+use crate::util::error::{line_of, Error, Result};
 use crate::visibility::{Geometry, Hit};
 use file::{Checker, LightDesc, Scale};
 use glam::{Vec2, Vec3};
@@ -245,8 +245,8 @@ pub struct Scene {
     /// Each mesh file with the index of its first vertex in `positions`.
     pub mesh_files: Vec<(PathBuf, usize)>,
     /// What the scene holds in memory (textures, environment map, geometry and its
-    /// acceleration structure), the start of every command's [`crate::memory::Estimate`].
-    pub memory: crate::memory::Estimate,
+    /// acceleration structure), the start of every command's [`crate::util::memory::Estimate`].
+    pub memory: crate::util::memory::Estimate,
     /// Camera samples per pixel: `--spp`, else `[render] spp`, else 1.
     pub spp: usize,
     /// `[render] method` with its line, when the file names one (the command resolves
@@ -323,7 +323,7 @@ impl Scene {
         let scene = if is_pbrt(path) {
             pbrt::read(path, ov)?
         } else if is_xml(path) {
-            mitsuba::load(path, &crate::input::read_to_string(path)?, ov)?
+            mitsuba::load(path, &crate::util::input::read_to_string(path)?, ov)?
         } else {
             let (desc, text) = file::parse(path)?;
             Self::from_parsed(path, desc, &text, ov)?

@@ -8,7 +8,7 @@
 //! generation uses (VPLs are deposited at shutter open: see docs/methods.md, "Motion blur").
 
 use super::file::{Checker, MotionDesc};
-use crate::error::Result;
+use crate::util::error::Result;
 use crate::visibility::TimeSteps;
 use glam::{Quat, Vec3};
 use std::ops::Range;

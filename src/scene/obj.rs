@@ -1,9 +1,9 @@
 //! OBJ/MTL loading through tobj; textures through `image` (sRGB decoded to linear).
 
 use super::material::{Material, Texture};
-use crate::error::{Error, Result};
 use crate::film::srgb_to_linear;
 use crate::math::Rgb;
+use crate::util::error::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -32,7 +32,7 @@ pub struct MeshData {
     /// Each OBJ file with the index of its first vertex in `positions`, in loading order.
     pub mesh_files: Vec<(PathBuf, usize)>,
     /// The decoded textures' sizes (and the environment map's), checked as each is read.
-    pub memory: crate::memory::Estimate,
+    pub memory: crate::util::memory::Estimate,
 }
 
 /// A placement applied to a mesh on load: `p' = p·scale + translate`.
@@ -65,7 +65,7 @@ fn without_bom(file: std::fs::File) -> std::io::BufReader<std::fs::File> {
 /// read (importers that give shapes their own materials: Mitsuba's `obj` shape). Vertex
 /// normals and texture coordinates are kept when every vertex has them.
 pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
-    let (file, _) = crate::input::open(path)?;
+    let (file, _) = crate::util::input::open(path)?;
     let no_mtl = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
     let (models, _) = tobj::load_obj_buf(&mut without_bom(file), &OBJ_OPTIONS, no_mtl)
         .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
@@ -81,11 +81,11 @@ pub fn read_geometry(path: &Path) -> Result<super::ply::PlyMesh> {
         }
         for p in mesh.positions.chunks_exact(3) {
             let v = Vec3::new(p[0], p[1], p[2]);
-            if !crate::limits::position_ok(v) {
+            if !crate::util::limits::position_ok(v) {
                 return Err(Error::input(
                     path,
                     None,
-                    format!("vertex {v} {}", crate::limits::position_rule()),
+                    format!("vertex {v} {}", crate::util::limits::position_rule()),
                 ));
             }
             m.positions.push(v);
@@ -219,14 +219,14 @@ pub fn faceless(text: &str) -> Faceless {
 
 /// [`faceless`] of the file at `path` (read again: only files that gave no triangle are).
 pub fn faceless_file(path: &Path) -> Result<Faceless> {
-    let bytes = crate::input::read(path)?;
+    let bytes = crate::util::input::read(path)?;
     Ok(faceless(&String::from_utf8_lossy(&bytes)))
 }
 
 /// The 1-based line of the first `mtllib` statement of the OBJ at `path` that names
 /// `lib`, for errors about that library.
 fn mtllib_line(path: &Path, lib: &Path) -> Option<usize> {
-    let text = crate::input::read(path).ok()?;
+    let text = crate::util::input::read(path).ok()?;
     let text = String::from_utf8_lossy(&text);
     text.lines().enumerate().find_map(|(i, l)| {
         let rest = l.trim_start().strip_prefix("mtllib")?;
@@ -253,7 +253,7 @@ impl MeshData {
                 return Err(tobj::LoadError::MaterialParseError);
             }
             // Through the input helper: an MTL path naming a FIFO or device must not hang.
-            let (r, refusal) = match crate::input::regular_file(&full) {
+            let (r, refusal) = match crate::util::input::regular_file(&full) {
                 Ok(len) => match std::fs::File::open(&full) {
                     Ok(f) => {
                         let mut rd = std::io::BufReader::new(std::io::Read::take(f, len));
@@ -277,7 +277,7 @@ impl MeshData {
             }
             r
         };
-        let (file, _) = crate::input::open(path)?;
+        let (file, _) = crate::util::input::open(path)?;
         let (models, mats) = tobj::load_obj_buf(&mut without_bom(file), &opts, loader)
             .map_err(|e| Error::input(path, None, format!("cannot load OBJ: {e}")))?;
         if let Some(e) = short_colour.into_inner() {
@@ -326,8 +326,8 @@ impl MeshData {
             for (k, p) in mesh.positions.chunks_exact(3).enumerate() {
                 let v = Vec3::new(p[0], p[1], p[2]) * place.scale + place.translate;
                 // Finite but huge coordinates overflow squared distances and the
-                // geometric term ([`crate::limits`]).
-                if !crate::limits::position_ok(v) {
+                // geometric term ([`crate::util::limits`]).
+                if !crate::util::limits::position_ok(v) {
                     return Err(bad_vertex(path, place, vertex_count + k));
                 }
                 self.positions.push(v);
@@ -411,14 +411,14 @@ impl MeshData {
         )?;
         let ks = check("Ks", rgb(m.specular))?;
         let ke = check("Ke", rgb(m.emissive))?;
-        if !crate::limits::emission_ok(ke, crate::limits::MAX_EMISSION) {
+        if !crate::util::limits::emission_ok(ke, crate::util::limits::MAX_EMISSION) {
             return Err(Error::input(
                 file,
                 None,
                 format!(
                     "material '{}': Ke {ke} {}",
                     m.name,
-                    crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                    crate::util::limits::emission_rule(crate::util::limits::MAX_EMISSION)
                 ),
             ));
         }
@@ -481,7 +481,7 @@ impl MeshData {
             .unwrap_or(path.as_os_str())
             .to_string_lossy();
         let memory = &mut self.memory;
-        let img = crate::input::decode_image(path, "texture", |w, h, bpp| {
+        let img = crate::util::input::decode_image(path, "texture", |w, h, bpp| {
             // Kept: linear RGB texels (12 B); while loading also the decoded image and
             // its 8-bit RGB conversion.
             let px = w.saturating_mul(h);
@@ -519,10 +519,10 @@ impl MeshData {
                 .map(|p| Rgb::new(p[0], p[1], p[2]))
                 .collect()
         };
-        let max = crate::limits::MAX_TEXEL;
+        let max = crate::util::limits::MAX_TEXEL;
         if let Some(i) = texels
             .iter()
-            .position(|&t| !crate::limits::emission_ok(t, max))
+            .position(|&t| !crate::util::limits::emission_ok(t, max))
         {
             return Err(Error::input(
                 path,
@@ -532,7 +532,7 @@ impl MeshData {
                     i % w as usize,
                     i / w as usize,
                     texels[i],
-                    crate::limits::emission_rule(max)
+                    crate::util::limits::emission_rule(max)
                 ),
             ));
         }
@@ -554,7 +554,7 @@ impl MeshData {
 /// reporting it, so it is caught before tobj reads the file. `None` when every colour
 /// line is complete or the file cannot be read (tobj then reports that itself).
 fn short_colour_line(path: &Path) -> Option<Error> {
-    let text = crate::input::read(path).ok()?;
+    let text = crate::util::input::read(path).ok()?;
     let text = String::from_utf8_lossy(&text);
     text.lines().enumerate().find_map(|(i, l)| {
         let mut words = l.split_whitespace();
@@ -573,19 +573,21 @@ fn short_colour_line(path: &Path) -> Option<Error> {
 /// no line numbers, and single-index loading reorders vertices, so the file is read again
 /// to find its line).
 fn bad_vertex(path: &Path, place: Placement, k: usize) -> Error {
-    let rule = crate::limits::position_rule();
-    let found = crate::input::read_to_string(path).ok().and_then(|text| {
-        text.lines().enumerate().find_map(|(i, l)| {
-            let mut words = l.split_whitespace();
-            if words.next() != Some("v") {
-                return None;
-            }
-            let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
-            let raw = Vec3::from_slice(c.get(..3)?);
-            let v = raw * place.scale + place.translate;
-            (!crate::limits::position_ok(v)).then_some((i + 1, raw, v))
-        })
-    });
+    let rule = crate::util::limits::position_rule();
+    let found = crate::util::input::read_to_string(path)
+        .ok()
+        .and_then(|text| {
+            text.lines().enumerate().find_map(|(i, l)| {
+                let mut words = l.split_whitespace();
+                if words.next() != Some("v") {
+                    return None;
+                }
+                let c: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+                let raw = Vec3::from_slice(c.get(..3)?);
+                let v = raw * place.scale + place.translate;
+                (!crate::util::limits::position_ok(v)).then_some((i + 1, raw, v))
+            })
+        });
     match found {
         Some((line, raw, v)) if raw == v => {
             Error::input(path, Some(line), format!("vertex position {raw} {rule}"))

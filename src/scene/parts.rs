@@ -163,7 +163,7 @@ impl Scene {
         let mut memory = data.memory;
         memory.add(
             "geometry",
-            crate::memory::bytes::<Vec3>(data.positions.len() as u64).saturating_add(
+            crate::util::memory::bytes::<Vec3>(data.positions.len() as u64).saturating_add(
                 (data.indices.len() as u64).saturating_mul(
                     (std::mem::size_of::<[u32; 3]>() + std::mem::size_of::<TriShading>() + 4 + 64)
                         as u64,

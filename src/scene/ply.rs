@@ -9,8 +9,8 @@
 //! remain before anything is allocated for it, so a short file declaring billions of
 //! vertices is an error, not an allocation.
 
-use crate::error::{line_of, Error, Result};
 use crate::scene::import::params::excerpt;
+use crate::util::error::{line_of, Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::Path;
 
@@ -173,7 +173,7 @@ impl Body<'_> {
 
 /// Reads the PLY file at `path`.
 pub fn read(path: &Path) -> Result<PlyMesh> {
-    let bytes = crate::input::read(path)?;
+    let bytes = crate::util::input::read(path)?;
     parse(path, &bytes)
 }
 

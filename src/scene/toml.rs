@@ -78,7 +78,7 @@ fn load_medium(
 /// [`Environment`]); a Radiance file's decoded image is transient.
 fn load_environment_map(
     path: &Path,
-    memory: &mut crate::memory::Estimate,
+    memory: &mut crate::util::memory::Estimate,
 ) -> Result<(usize, usize, Vec<Rgb>)> {
     let is_hdr = path
         .extension()
@@ -90,7 +90,7 @@ fn load_environment_map(
             .to_string_lossy()
     );
     let (w, h, texels) = if is_hdr {
-        let img = crate::input::decode_image(path, "environment map", |w, h, bpp| {
+        let img = crate::util::input::decode_image(path, "environment map", |w, h, bpp| {
             let px = w.saturating_mul(h);
             memory.reserve(name, px.saturating_mul(20), px.saturating_mul(bpp), path)
         })?
@@ -127,7 +127,7 @@ fn load_environment_map(
 }
 
 /// Refuses a light whose position or emitted value is finite but beyond
-/// [`crate::limits`]' bounds (where the renderer's arithmetic would overflow); `value` is
+/// [`crate::util::limits`]' bounds (where the renderer's arithmetic would overflow); `value` is
 /// the emitted quantity's name and value. Directional lights pass the origin.
 fn out_of_bounds(
     check: &Checker<'_>,
@@ -136,7 +136,9 @@ fn out_of_bounds(
     position: Vec3,
     (name, value): (&str, Rgb),
 ) -> Result<()> {
-    use crate::limits::{emission_ok, emission_rule, position_ok, position_rule, MAX_EMISSION};
+    use crate::util::limits::{
+        emission_ok, emission_rule, position_ok, position_rule, MAX_EMISSION,
+    };
     if !position_ok(position) {
         return Err(check.error(
             at,
@@ -162,7 +164,7 @@ fn out_of_bounds(
 
 /// The final value of an integer setting the command line may override: the flag's value
 /// when given, else the scene file's, held to one `range` whatever the source (the ranges
-/// are [`crate::limits`]'s). A refusal names the flag, or the file and line of the key.
+/// are [`crate::util::limits`]'s). A refusal names the flag, or the file and line of the key.
 fn setting<T: TryInto<i64> + Copy + std::fmt::Display>(
     check: &Checker<'_>,
     (flag, flag_name): (Option<T>, &str),
@@ -195,7 +197,7 @@ impl Scene {
 
         // Camera.
         let c = &desc.camera;
-        let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let dims = 1..=crate::util::limits::MAX_IMAGE_DIM as i64;
         let spp = setting(
             &check,
             (ov.spp, "--spp"),
@@ -236,10 +238,13 @@ impl Scene {
             ("position", pos, &c.position),
             ("target", target, &c.target),
         ] {
-            if !crate::limits::position_ok(v) {
+            if !crate::util::limits::position_ok(v) {
                 return Err(check.error(
                     at,
-                    format!("camera.{name} {}, got {v}", crate::limits::position_rule()),
+                    format!(
+                        "camera.{name} {}, got {v}",
+                        crate::util::limits::position_rule()
+                    ),
                 ));
             }
         }
@@ -304,9 +309,11 @@ impl Scene {
                     format!("mesh file \"{}\": {why}", m.file.get_ref()),
                 )
             };
-            let len = match crate::input::regular_file(&file) {
+            let len = match crate::util::input::regular_file(&file) {
                 Ok(len) => len,
-                Err(crate::input::Refusal::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+                Err(crate::util::input::Refusal::Io(e))
+                    if e.kind() == std::io::ErrorKind::NotFound =>
+                {
                     return Err(named("not found"))
                 }
                 Err(r) => return Err(named(&r.to_string())),
@@ -357,14 +364,18 @@ impl Scene {
             _ => None,
         };
         if let Some(m) = &scene_motion {
-            if !m.positions.iter().all(|&p| crate::limits::position_ok(p)) {
+            if !m
+                .positions
+                .iter()
+                .all(|&p| crate::util::limits::position_ok(p))
+            {
                 let at = desc.mesh.iter().find_map(|m| m.motion.as_ref());
                 return Err(Error::input(
                     path,
                     at.map(|md| line_of(text, md.span().start)),
                     format!(
                         "mesh.motion moves a vertex beyond ±{:e}",
-                        crate::limits::MAX_COORDINATE
+                        crate::util::limits::MAX_COORDINATE
                     ),
                 ));
             }
@@ -418,10 +429,10 @@ impl Scene {
                             let (w, h, texels) =
                                 load_environment_map(&file, &mut data.memory).map_err(at_line)?;
                             let texels: Vec<Rgb> = texels.into_iter().map(|t| t * scale).collect();
-                            let max = crate::limits::MAX_EMISSION;
+                            let max = crate::util::limits::MAX_EMISSION;
                             if let Some(i) = texels
                                 .iter()
-                                .position(|&t| !crate::limits::emission_ok(t, max))
+                                .position(|&t| !crate::util::limits::emission_ok(t, max))
                             {
                                 return Err(at_line(Error::input(
                                     &file,
@@ -431,7 +442,7 @@ impl Scene {
                                         i % w,
                                         i / w,
                                         texels[i],
-                                        crate::limits::emission_rule(max)
+                                        crate::util::limits::emission_rule(max)
                                     ),
                                 )));
                             }
@@ -507,12 +518,14 @@ impl Scene {
                         Vec3::ZERO,
                         ("sun_irradiance × sun_scale", e * kn),
                     )?;
-                    if ks > crate::limits::MAX_EMISSION {
+                    if ks > crate::util::limits::MAX_EMISSION {
                         return Err(check.error(
                             l,
                             format!(
                                 "sun_sky: sky_scale {ks:e} {}",
-                                crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                                crate::util::limits::emission_rule(
+                                    crate::util::limits::MAX_EMISSION
+                                )
                             ),
                         ));
                     }
@@ -544,7 +557,10 @@ impl Scene {
                             check.error(l, "spot light: direction must be finite and non-zero")
                         );
                     };
-                    if !crate::limits::position_ok(p) || !i.is_finite() || i.min_element() < 0.0 {
+                    if !crate::util::limits::position_ok(p)
+                        || !i.is_finite()
+                        || i.min_element() < 0.0
+                    {
                         return Err(check.error(
                             l,
                             "spot light: position must be finite (within ±1e8) and intensity finite and >= 0",
@@ -576,7 +592,10 @@ impl Scene {
                     intensity,
                 } => {
                     let (p, i) = (Vec3::from(position), Rgb::from(intensity));
-                    if !crate::limits::position_ok(p) || !i.is_finite() || i.min_element() < 0.0 {
+                    if !crate::util::limits::position_ok(p)
+                        || !i.is_finite()
+                        || i.min_element() < 0.0
+                    {
                         return Err(check.error(
                             l,
                             "point light: position must be finite (within ±1e8) and intensity finite and >= 0",
@@ -626,13 +645,13 @@ impl Scene {
             &check,
             (ov.vpls, "--vpls"),
             (&v.count, "vpl.count"),
-            0..=crate::limits::MAX_VPLS as i64,
+            0..=crate::util::limits::MAX_VPLS as i64,
         )? as usize;
         let max_bounces = setting(
             &check,
             (ov.bounces, "--bounces"),
             (&v.max_bounces, "vpl.max_bounces"),
-            0..=i64::from(crate::limits::MAX_BOUNCES),
+            0..=i64::from(crate::util::limits::MAX_BOUNCES),
         )? as u32;
         let clamp = match (ov.clamp, &v.clamp) {
             (Some(c), _) => Some(clamp_flag(c)?),

@@ -8,14 +8,14 @@
 
 use super::cut::spot::SpotMode;
 use super::Settings;
-use crate::error::{Error, Result};
+use crate::film::region::Region;
 use crate::gather::{self, GatherBuffer};
 use crate::light::clamp::ClampReport;
 use crate::light::tree::LightTrees;
 use crate::light::{self, GenerateStats, LightSet};
-use crate::memory;
-use crate::part::Region;
 use crate::scene::Scene;
+use crate::util::error::{Error, Result};
+use crate::util::memory;
 use crate::visibility::{self, BackendKind, Visibility};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -28,7 +28,7 @@ pub enum VplSource {
     Generate,
     /// A VPL file (`--load-vpls`, [`crate::light::io`]).
     File(PathBuf),
-    /// A preparation (`--load-prep`, [`crate::prep`]), checked against the scene; its
+    /// A preparation (`--load-prep`, [`crate::batch::prep`]), checked against the scene; its
     /// light trees, when it has them, are used too.
     Prep(PathBuf),
     /// Lights made by the caller (tests, benchmarks that vary them).
@@ -193,7 +193,7 @@ pub fn lights(
             (set, stats, None)
         }
         VplSource::Prep(p) => {
-            let (set, trees) = crate::prep::load(&p, scene)?;
+            let (set, trees) = crate::batch::prep::load(&p, scene)?;
             let stats = GenerateStats::loaded(&set, t.elapsed().as_secs_f64());
             (set, stats, trees)
         }
@@ -267,7 +267,7 @@ pub fn memory_estimate(scene: &Scene, how: &Prepare) -> memory::Estimate {
         // (24 B is the smallest VPL record).
         VplSource::File(p) => file_len(p) / 24,
         // A preparation: its VPL section's length, from the header (or the file's).
-        VplSource::Prep(p) => crate::prep::vpl_bytes(p).map_or(0, |n| n / 24),
+        VplSource::Prep(p) => crate::batch::prep::vpl_bytes(p).map_or(0, |n| n / 24),
         VplSource::Given(set) => set.len() as u64,
         VplSource::Generate => vpl_target(scene),
     };
@@ -302,7 +302,7 @@ fn file_len(p: &Path) -> u64 {
 }
 
 /// Refuses inputs whose estimated memory exceeds what the machine has, before anything
-/// large is allocated ([`crate::memory`]).
+/// large is allocated ([`crate::util::memory`]).
 pub fn check_memory(scene: &Scene, how: &Prepare) -> Result<()> {
     memory::check_for(&memory_estimate(scene, how), "this render", &scene.path)
 }

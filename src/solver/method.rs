@@ -158,7 +158,7 @@ pub trait Settings: SettingsData + fmt::Debug + Send + Sync {
     fn method(&self) -> &'static Method;
     fn solver(&self) -> Box<dyn Solver>;
     /// Bytes of the method's own structures over `lights` VPLs and `points` gather points
-    /// (checked by [`crate::memory::check`] before a render starts).
+    /// (checked by [`crate::util::memory::check`] before a render starts).
     fn memory(&self, _lights: u64, _points: u64) -> Vec<(&'static str, u64)> {
         Vec::new()
     }
@@ -171,7 +171,7 @@ pub trait Settings: SettingsData + fmt::Debug + Send + Sync {
     }
     /// Whether the method's structures depend on every gather point of the image (rows,
     /// slices, clusters), so that a render of a subset of the pixels is not the same
-    /// render there ([`crate::target`]'s pilot renders the whole image for these).
+    /// render there ([`crate::render::target`]'s pilot renders the whole image for these).
     fn global_structures(&self) -> bool {
         false
     }

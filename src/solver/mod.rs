@@ -44,8 +44,8 @@ pub struct Frame<'a> {
     /// The gather buffer stays whole, so global choices (matrix rows, slices, clusters)
     /// are those of the full render. A solver may skip work whose pixels lie wholly
     /// outside the region and leave them black; the caller crops to the region
-    /// ([`crate::part`]), so ignoring it is correct, only slower.
-    pub region: Option<crate::part::Region>,
+    /// ([`crate::batch::part`]), so ignoring it is correct, only slower.
+    pub region: Option<crate::film::region::Region>,
     /// Light trees of `lights` built beforehand (`manylight prepare --light-tree`), with the
     /// scene diagonal and seed a solver would use; `None` = build them when needed.
     pub light_trees: Option<&'a crate::light::tree::LightTrees>,

@@ -6,8 +6,8 @@
 use super::cut::spot::SpotMode;
 use super::inputs::Inputs;
 use super::{Frame, Settings, SolverStats};
+use crate::film::region::Region;
 use crate::film::Film;
-use crate::part::Region;
 use indicatif::ProgressBar;
 use std::time::Instant;
 
@@ -79,7 +79,7 @@ pub fn run(frame: &Frame<'_>, settings: &dyn Settings) -> Solved {
         stats.extra.insert("spot_avg_cut".into(), per_point.into());
     }
     let film = match frame.region {
-        Some(r) => crate::part::crop(&film, r),
+        Some(r) => crate::film::region::crop(&film, r),
         None => film,
     };
     Solved {

@@ -221,6 +221,12 @@ pub enum BackendError {
     Vertex { index: usize, moving: bool },
 }
 
+impl From<BackendError> for crate::util::error::Error {
+    fn from(e: BackendError) -> Self {
+        crate::util::error::Error::Backend(e.to_string())
+    }
+}
+
 /// The largest vertex coordinate any backend accepts: Embree's `FLT_LARGE` (1.844e18),
 /// beyond which its ray-triangle arithmetic loses all precision.
 pub const MAX_VERTEX_COORD: f32 = 1.844e18;

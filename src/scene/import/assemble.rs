@@ -15,10 +15,10 @@
 use super::camera::resolve;
 use super::lights::{emission_checked, to_luminance};
 use super::{Geometry, Importer};
-use crate::error::{Error, Result};
 use crate::scene::{
     flag_in, Medium, Overrides, Scene, SceneParts, VplDistribution, VplSettings, MAX_SPP,
 };
+use crate::util::error::{Error, Result};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -47,7 +47,7 @@ impl Importer {
             }
         }
         for f in &files {
-            let len = crate::input::check(f)?;
+            let len = crate::util::input::check(f)?;
             let name = f.file_name().unwrap_or(f.as_os_str()).to_string_lossy();
             // Reading holds the file and the decoded arrays (about as large again).
             self.data
@@ -185,12 +185,16 @@ impl Importer {
             1..=MAX_SPP,
         )? as usize;
         let max_bounces = match ov.bounces {
-            Some(b) => flag_in(b, "--bounces", 0..=i64::from(crate::limits::MAX_BOUNCES))? as u32,
+            Some(b) => flag_in(
+                b,
+                "--bounces",
+                0..=i64::from(crate::util::limits::MAX_BOUNCES),
+            )? as u32,
             None => {
                 resolve(
                     (None::<u32>, ""),
                     (o.maxdepth.0, "Integrator maxdepth", o.maxdepth.1.as_ref()),
-                    1..=i64::from(crate::limits::MAX_BOUNCES) + 1,
+                    1..=i64::from(crate::util::limits::MAX_BOUNCES) + 1,
                 )? as u32
                     - 1
             }
@@ -198,7 +202,7 @@ impl Importer {
         let count = resolve(
             (ov.vpls, "--vpls"),
             (10_000.0, "", None),
-            0..=crate::limits::MAX_VPLS as i64,
+            0..=crate::util::limits::MAX_VPLS as i64,
         )? as usize;
         let clamp = ov.clamp.map(crate::scene::clamp_flag).transpose()?;
         let vpl = VplSettings {

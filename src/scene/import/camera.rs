@@ -12,8 +12,8 @@
 //! the TOML path.
 
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::scene::{flag_in, Camera, Overrides};
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3, Vec3};
 use std::path::Path;
 
@@ -110,7 +110,7 @@ pub(crate) fn resolve<T: TryInto<i64> + Copy + std::fmt::Display>(
 
 pub(crate) fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
     let p = p.as_vec3();
-    if crate::limits::position_ok(p) {
+    if crate::util::limits::position_ok(p) {
         Ok(p)
     } else {
         Err(Error::input(
@@ -121,7 +121,7 @@ pub(crate) fn position_checked(what: &str, p: DVec3, at: &At) -> Result<Vec3> {
                 p.x,
                 p.y,
                 p.z,
-                crate::limits::position_rule()
+                crate::util::limits::position_rule()
             ),
         ))
     }
@@ -165,7 +165,7 @@ impl Importer {
     pub(crate) fn camera(&self, path: &Path, ov: &Overrides) -> Result<Camera> {
         let o = &self.options;
         let (xres, yres, film_at) = &o.size;
-        let dims = 1..=crate::limits::MAX_IMAGE_DIM as i64;
+        let dims = 1..=crate::util::limits::MAX_IMAGE_DIM as i64;
         let w = resolve(
             (ov.width, "--width"),
             (*xres, "Film xresolution", film_at.as_ref()),

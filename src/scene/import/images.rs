@@ -5,15 +5,15 @@
 
 use super::materials::Tex;
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::material::Texture;
+use crate::util::error::{Error, Result};
 use std::path::Path;
 
 impl Importer {
     /// The image at `path` as a texture index, for a scene element at `at` that scales it
     /// by `scale`. The outer error is for texels that, times `scale`, are not finite, are
-    /// negative or exceed [`crate::limits::MAX_TEXEL`]: always an error, at `at`, naming
+    /// negative or exceed [`crate::util::limits::MAX_TEXEL`]: always an error, at `at`, naming
     /// the file. The inner one is for a file that cannot be read, which the caller may
     /// pass over with a warning; the file is then still one of the scene's inputs if it
     /// exists, so that no output of the render may overwrite it.
@@ -27,7 +27,7 @@ impl Importer {
         let id = match self.read_image(path, linear) {
             Ok(id) => id,
             Err(e) => {
-                if crate::input::regular_file(path).is_ok()
+                if crate::util::input::regular_file(path).is_ok()
                     && !self.data.files.iter().any(|f| f == path)
                 {
                     self.data.files.push(path.to_path_buf());
@@ -81,7 +81,7 @@ impl Importer {
             Some("hdr") => {
                 // Radiance RGBE is linear and unbounded: decoded as floats, not 8 bits.
                 let memory = &mut self.data.memory;
-                let img = crate::input::decode_image(path, "texture", |w, h, bpp| {
+                let img = crate::util::input::decode_image(path, "texture", |w, h, bpp| {
                     let px = w.saturating_mul(h);
                     memory.reserve(name, px.saturating_mul(12), px.saturating_mul(bpp), path)
                 })?
@@ -93,7 +93,7 @@ impl Importer {
                 }
             }
             Some("pfm") => {
-                let bytes = crate::input::read(path)?;
+                let bytes = crate::util::input::read(path)?;
                 let t = pfm(path, &bytes)?;
                 self.data.memory.reserve(
                     name,
@@ -125,10 +125,10 @@ impl Importer {
 }
 
 /// Refuses a texture whose texels times `scale` are not finite, are negative or exceed
-/// [`crate::limits::MAX_TEXEL`], at `at` (the scene element that reads `path`), naming
+/// [`crate::util::limits::MAX_TEXEL`], at `at` (the scene element that reads `path`), naming
 /// the file, the first such texel and how many there are.
 pub(crate) fn texels_bounded(t: &Texture, path: &Path, scale: f32, at: &At) -> Result<()> {
-    use crate::limits::{emission_ok, emission_rule, MAX_TEXEL};
+    use crate::util::limits::{emission_ok, emission_rule, MAX_TEXEL};
     let bad = |c: &Rgb| !emission_ok(*c * scale, MAX_TEXEL);
     let Some(first) = t.texels.iter().position(bad) else {
         return Ok(());

@@ -7,16 +7,16 @@
 //! * `"infinite"`: a constant `L`, or an equal-area square image (EXR, PFM, …) resampled
 //!   into the renderer's lat-long environment ([`super::envmap`]); one per scene.
 //!
-//! Every position and emitted value is checked against [`crate::limits`] where the light
+//! Every position and emitted value is checked against [`crate::util::limits`] where the light
 //! is handed over, the error naming its statement.
 
 use super::camera::position_checked;
 use super::params::{excerpt, Params};
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
 use crate::scene::environment::Environment;
 use crate::scene::{DirectionalSource, PointLight, SpotLight, DEFAULT_ENV_VPLS};
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3};
 use std::f64::consts::PI;
 use std::path::Path;
@@ -44,7 +44,7 @@ pub(crate) fn to_luminance(c: Rgb, target: f64, at: &At) -> Result<Rgb> {
 }
 
 pub(crate) fn emission_checked(what: &str, c: Rgb, at: &At) -> Result<Rgb> {
-    use crate::limits::{emission_ok, emission_rule, MAX_EMISSION};
+    use crate::util::limits::{emission_ok, emission_rule, MAX_EMISSION};
     if emission_ok(c, MAX_EMISSION) {
         Ok(c)
     } else {
@@ -157,14 +157,19 @@ impl Importer {
                             let (w, h, texels) =
                                 super::envmap::resample(image, ctm, Rgb::splat(scale));
                             if let Some(t) = texels.iter().find(|&&t| {
-                                !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION)
+                                !crate::util::limits::emission_ok(
+                                    t,
+                                    crate::util::limits::MAX_EMISSION,
+                                )
                             }) {
                                 return Err(Error::input(
                                     &file,
                                     None,
                                     format!(
                                         "environment texel times scale {t} {}",
-                                        crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                                        crate::util::limits::emission_rule(
+                                            crate::util::limits::MAX_EMISSION
+                                        )
                                     ),
                                 ));
                             }

@@ -20,10 +20,10 @@
 
 use super::params::{excerpt, Param, Params, Value};
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::material::Material;
 use crate::scene::Specular;
+use crate::util::error::{Error, Result};
 
 /// A texture as the material model can hold it: a constant or an image (index into the
 /// scene's textures).

@@ -4,7 +4,7 @@
 
 use super::params::{excerpt, Params};
 use super::{At, Importer};
-use crate::error::{Error, Result};
+use crate::util::error::{Error, Result};
 use std::path::Path;
 
 impl Importer {
@@ -55,7 +55,7 @@ impl Importer {
         let mut peak = self.data.memory.clone();
         peak.add("pbrt text and inline meshes being read", self.held);
         peak.add(what, bytes);
-        crate::memory::check_for(&peak, "loading it", path)
+        crate::util::memory::check_for(&peak, "loading it", path)
     }
 
     /// Refuses a type name `ty` of a `kind` of object (shape, light, …) that pbrt-v4 does

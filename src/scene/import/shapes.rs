@@ -9,9 +9,9 @@
 //! triangles are rewound where the two differ.
 
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::scene::obj::TriShading;
 use crate::scene::ply::PlyMesh;
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -134,7 +134,7 @@ impl Importer {
         }
         for (k, p) in s.mesh.positions.iter().enumerate() {
             let w = s.ctm.transform_point3(p.as_dvec3()).as_vec3();
-            if !crate::limits::position_ok(w) {
+            if !crate::util::limits::position_ok(w) {
                 return Err(Error::input(
                     &s.at.0,
                     Some(s.at.1),
@@ -143,7 +143,7 @@ impl Importer {
                         w.x,
                         w.y,
                         w.z,
-                        crate::limits::position_rule()
+                        crate::util::limits::position_rule()
                     ),
                 ));
             }

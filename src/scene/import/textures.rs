@@ -1,15 +1,15 @@
 //! pbrt-v4 textures ("File Format: Textures") as the material model can hold them
 //! ([`Tex`]): a constant, or an image (the file's texels, `scale`d, inverted or mixed
-//! with a constant as the class says), checked against [`crate::limits`] once final.
+//! with a constant as the class says), checked against [`crate::util::limits`] once final.
 //! Float and spectrum textures are separate namespaces, as in pbrt-v4; a texture named
 //! before it is defined is resolved (or refused) once the scene is read.
 
 use super::materials::{Tex, TexKind, PBRT_TEXTURES};
 use super::params::{excerpt, Params};
 use super::{At, Importer};
-use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::material::Texture;
+use crate::util::error::{Error, Result};
 use std::path::Path;
 
 impl Importer {
@@ -192,7 +192,7 @@ impl Importer {
         how: &str,
         at: &At,
     ) -> Result<()> {
-        use crate::limits::{emission_ok, emission_rule, MAX_TEXEL};
+        use crate::util::limits::{emission_ok, emission_rule, MAX_TEXEL};
         let prefix = format!("texture {} ({how})", excerpt(name));
         match t {
             Tex::Image(id) => {

@@ -21,10 +21,10 @@
 
 use super::props::{colour, need_type, Props};
 use super::{reason, Loader, Object, Src};
-use crate::error::Result;
 use crate::math::Rgb;
 use crate::scene::import::materials::Tex;
 use crate::scene::import::params::{Param, Params, Value};
+use crate::util::error::Result;
 use roxmltree::Node;
 
 /// A named index of refraction (the Mitsuba 3 documentation's IOR table).
@@ -342,7 +342,7 @@ impl Loader {
                 if p.get("to_uv").is_some() {
                     self.imp.approx(&at, "texture to_uv ignored");
                 }
-                let read = match crate::input::regular_file(&path) {
+                let read = match crate::util::input::regular_file(&path) {
                     Err(r) => Err(r.to_string()),
                     Ok(_) => self
                         .imp

@@ -21,12 +21,12 @@
 
 use super::props::{colour, need_type, Props};
 use super::{Light, Loader, Src};
-use crate::error::Result;
 use crate::math::Rgb;
 use crate::scene::import::camera::{CameraDesc, FovAxis};
 use crate::scene::import::params::{Param, Params, Value};
 use crate::scene::import::At;
 use crate::scene::{Overrides, Scene};
+use crate::util::error::Result;
 use glam::{DMat4, DVec3};
 use roxmltree::Node;
 use std::f64::consts::{PI, TAU};
@@ -81,7 +81,7 @@ impl Loader {
     }
 
     pub(super) fn emission_ok(&self, src: &Src, n: Node, what: &str, c: Rgb) -> Result<()> {
-        use crate::limits::{emission_ok, emission_rule, MAX_EMISSION};
+        use crate::util::limits::{emission_ok, emission_rule, MAX_EMISSION};
         if emission_ok(c, MAX_EMISSION) {
             Ok(())
         } else {
@@ -377,7 +377,7 @@ impl Loader {
         let node = p.get("max_depth");
         if let Some(d) = p.int(self, src, "max_depth")? {
             let at = src.at(node.unwrap_or(n));
-            let bounces_max = i64::from(crate::limits::MAX_BOUNCES);
+            let bounces_max = i64::from(crate::util::limits::MAX_BOUNCES);
             // pbrt's maxdepth counts vertices; Mitsuba's max_depth segments.
             let pbrt_depth = match d {
                 -1 => bounces_max + 1,
@@ -434,7 +434,7 @@ impl Loader {
         }
         if self.imp.options.maxdepth.1.is_none() {
             // Mitsuba's default max_depth is −1 (unbounded).
-            self.imp.options.maxdepth.0 = f64::from(crate::limits::MAX_BOUNCES) + 1.0;
+            self.imp.options.maxdepth.0 = f64::from(crate::util::limits::MAX_BOUNCES) + 1.0;
         }
         if self.imp.options.spp.1.is_none() {
             self.imp.options.spp.0 = 4.0;
@@ -448,7 +448,7 @@ impl Loader {
     fn envmap(&mut self, e: EnvMap, mirror: DMat4) -> Result<()> {
         use crate::scene::environment::Environment;
         let world_from_light = mirror * e.to_world;
-        let read = match crate::input::regular_file(&e.file) {
+        let read = match crate::util::input::regular_file(&e.file) {
             Err(r) => Err(r.to_string()),
             Ok(_) => self
                 .imp
@@ -469,23 +469,22 @@ impl Loader {
                     Rgb::splat(e.scale),
                     latlong,
                 );
-                if let Some(t) = texels
-                    .iter()
-                    .find(|&&t| !crate::limits::emission_ok(t, crate::limits::MAX_EMISSION))
-                {
-                    return Err(crate::error::Error::input(
+                if let Some(t) = texels.iter().find(|&&t| {
+                    !crate::util::limits::emission_ok(t, crate::util::limits::MAX_EMISSION)
+                }) {
+                    return Err(crate::util::error::Error::input(
                         &e.file,
                         None,
                         format!(
                             "environment texel times scale {t} {}",
-                            crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                            crate::util::limits::emission_rule(crate::util::limits::MAX_EMISSION)
                         ),
                     ));
                 }
                 Environment::new(w, h, texels, 0.0, crate::scene::DEFAULT_ENV_VPLS)
             }
             Err(why) if self.imp.strict => {
-                return Err(crate::error::Error::input(
+                return Err(crate::util::error::Error::input(
                     &e.at.0,
                     Some(e.at.1),
                     format!(
@@ -507,7 +506,7 @@ impl Loader {
             }
         };
         if !env.integral().is_finite() {
-            return Err(crate::error::Error::input(
+            return Err(crate::util::error::Error::input(
                 &e.at.0,
                 Some(e.at.1),
                 "envmap: too bright (overflows)",

@@ -18,10 +18,10 @@ mod emitters;
 mod props;
 mod shapes;
 
-use crate::error::{Error, Result};
 use crate::scene::import::params::Params;
 use crate::scene::import::{At, Importer};
 use crate::scene::{Overrides, Scene};
+use crate::util::error::{Error, Result};
 use glam::DMat4;
 use roxmltree::{Document, Node, ParsingOptions};
 use std::collections::HashMap;
@@ -342,7 +342,7 @@ impl Loader {
             return Err(src.error(n, "<include> needs a filename"));
         };
         let file = src.relative(&f);
-        if let Err(r) = crate::input::regular_file(&file) {
+        if let Err(r) = crate::util::input::regular_file(&file) {
             return Err(src.error(n, format!("<include> '{}': {r}", file.display())));
         }
         self.includes += 1;
@@ -353,7 +353,7 @@ impl Loader {
                 format!("<include> nested deeper than {MAX_INCLUDE_DEPTH}, or more than {MAX_INCLUDES} in all (a cycle?)"),
             ));
         }
-        let text = crate::input::read_to_string(&file)?;
+        let text = crate::util::input::read_to_string(&file)?;
         self.imp.data.files.push(file.clone());
         let doc = parse(&file, &text)?;
         let inner = Src {

@@ -13,8 +13,8 @@
 //! `Transform4f::look_at`.
 
 use super::{Loader, Src};
-use crate::error::{Error, Result};
 use crate::math::Rgb;
+use crate::util::error::{Error, Result};
 use glam::{DMat3, DMat4, DVec3};
 use roxmltree::Node;
 use std::cell::Cell;

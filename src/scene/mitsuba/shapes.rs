@@ -11,11 +11,11 @@
 
 use super::props::{need_type, Props};
 use super::{Loader, Object, Src};
-use crate::error::{Error, Result};
 use crate::scene::import::shapes::{disk, sphere};
 use crate::scene::import::{AreaLight, Geometry, Shape};
 use crate::scene::obj::Faceless;
 use crate::scene::ply::PlyMesh;
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::Node;
 use std::sync::Arc;
@@ -67,11 +67,11 @@ fn cube() -> PlyMesh {
 /// the body is read later with the scene's other meshes.
 fn not_ply(path: &std::path::Path) -> Result<Option<&'static str>> {
     use std::io::Read;
-    let (f, _) = crate::input::open(path)?;
+    let (f, _) = crate::util::input::open(path)?;
     let mut head = Vec::with_capacity(8);
     f.take(8)
         .read_to_end(&mut head)
-        .map_err(|e| crate::error::Error::input(path, None, format!("cannot read: {e}")))?;
+        .map_err(|e| crate::util::error::Error::input(path, None, format!("cannot read: {e}")))?;
     let first = head.split(|&b| b == b'\n').next().unwrap_or(&[]);
     Ok((first.trim_ascii() != b"ply").then_some("not a PLY file (its first line is not `ply`)"))
 }
@@ -141,7 +141,7 @@ impl Loader {
                 return Err(src.error(n, format!("{what}: needs a filename")));
             };
             let path = src.relative(&f);
-            if let Err(r) = crate::input::regular_file(&path) {
+            if let Err(r) = crate::util::input::regular_file(&path) {
                 return Err(src.error(n, format!("{what}: mesh file \"{f}\": {r}")));
             }
             Ok((f, path))

@@ -3,8 +3,8 @@
 
 use super::lexer::Cursor;
 use super::{At, Parser};
-use crate::error::{Error, Result};
 use crate::scene::import::params::{excerpt, Params};
+use crate::util::error::{Error, Result};
 
 impl Parser {
     /// Adds `bytes` to the cost of the scene's shapes ([`crate::scene::import::Shape::cost`]) and checks that

@@ -7,8 +7,8 @@
 //! that what they will take is checked against memory before it is allocated (a 48 MB
 //! mesh is 48 MB of text and about as much again of numbers, not nine times the file).
 
-use crate::error::{Error, Result};
 use crate::scene::import::params::{excerpt, Param, Params, Value};
+use crate::util::error::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(Clone, Debug, PartialEq)]

@@ -5,10 +5,10 @@
 //! a shape, e.g. the inside of glass) are not imported: the shapes' surfaces stay.
 
 use super::{At, Parser};
-use crate::error::{Error, Result};
 use crate::math::{luminance, Rgb};
 use crate::scene::import::params::{excerpt, Params};
 use crate::scene::Medium;
+use crate::util::error::{Error, Result};
 
 /// A named medium as the renderer can hold it (`σa`, `σs`, the approximations it needs,
 /// reported where it is used, and where it was made): `None` when it cannot.

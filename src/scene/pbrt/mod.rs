@@ -24,11 +24,11 @@ mod media;
 mod options;
 mod shapes;
 
-use crate::error::{Error, Result};
 use crate::scene::import::materials::TexKind;
 use crate::scene::import::params::{excerpt, Params};
 use crate::scene::import::{At, Importer, Shape, State};
 use crate::scene::{Material, Overrides, Scene};
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3};
 use lexer::{Cursor, Tok};
 use std::collections::HashMap;
@@ -178,7 +178,7 @@ impl Parser {
                 // A missing include is skipped with a warning: exporters leave empty ones
                 // behind (an `Include "models/.pbrt"` of nothing); the scene may then lack
                 // what that file held, which the warning says.
-                if let Err(r) = crate::input::regular_file(&file) {
+                if let Err(r) = crate::util::input::regular_file(&file) {
                     if self.imp.strict {
                         return Err(Error::input(
                             &at.0,
@@ -529,14 +529,14 @@ impl Parser {
     /// Reads the pbrt file `file` once its size, with what the parse holds already, has
     /// been checked against memory.
     fn read_file(&mut self, file: &Path) -> Result<String> {
-        let len = crate::input::check(file)?;
+        let len = crate::util::input::check(file)?;
         let name = file
             .file_name()
             .unwrap_or(file.as_os_str())
             .to_string_lossy();
         self.imp
             .reserve_parse(&format!("pbrt file {name}"), len, file)?;
-        crate::input::read_to_string(file)
+        crate::util::input::read_to_string(file)
     }
 }
 

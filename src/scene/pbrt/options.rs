@@ -8,9 +8,9 @@
 //!   `Sampler` `pixelsamples` (16) the default spp, `Integrator` `maxdepth` (5) the depth.
 
 use super::{At, Parser};
-use crate::error::Result;
 use crate::scene::import::camera::{CameraDesc, FovAxis};
 use crate::scene::import::params::{excerpt, Params};
+use crate::util::error::Result;
 
 impl Parser {
     /// `Camera`, `Film`, `Sampler`, `Integrator`.

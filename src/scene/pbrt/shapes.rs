@@ -4,12 +4,12 @@
 //! them and states the orientation rule).
 
 use super::{Parser, MAX_SHAPES, PBRT_SHAPES};
-use crate::error::{Error, Result};
 use crate::math::Rgb;
 use crate::scene::import::params::{excerpt, Params};
 use crate::scene::import::shapes::{check, disk, unit_disk, unit_sphere};
 use crate::scene::import::{AreaLight, At, Geometry, Shape};
 use crate::scene::ply::PlyMesh;
+use crate::util::error::{Error, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use std::path::Path;
 use std::sync::Arc;
@@ -114,7 +114,7 @@ impl Parser {
             self.imp.approx(at, "area light image ignored");
         }
         let radiance = l * scale as f32;
-        if !crate::limits::emission_ok(radiance, crate::limits::MAX_EMISSION)
+        if !crate::util::limits::emission_ok(radiance, crate::util::limits::MAX_EMISSION)
             || !power.is_none_or(f64::is_finite)
         {
             return Err(Error::input(
@@ -123,7 +123,7 @@ impl Parser {
                 format!(
                     "AreaLightSource: L × scale {} {}",
                     radiance,
-                    crate::limits::emission_rule(crate::limits::MAX_EMISSION)
+                    crate::util::limits::emission_rule(crate::util::limits::MAX_EMISSION)
                 ),
             ));
         }
@@ -174,7 +174,7 @@ impl Parser {
                     ));
                 };
                 let path = at.0.parent().unwrap_or(Path::new(".")).join(f);
-                if let Err(r) = crate::input::regular_file(&path) {
+                if let Err(r) = crate::util::input::regular_file(&path) {
                     return Err(Error::input(
                         &at.0,
                         Some(at.1),

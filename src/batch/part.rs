@@ -7,7 +7,7 @@
 //! window the part's region at its place, so OpenEXR tools show it where it belongs; the
 //! `manylight.part.*` attributes say which part it is. [`merge`] also accepts the earlier
 //! layout (data window = display window = the region, at the origin), placed by those
-//! attributes alone. Auxiliary layers ([`crate::aov`]) are merged like the image.
+//! attributes alone. Auxiliary layers ([`crate::render::aov`]) are merged like the image.
 //!
 //! Why the parts are bit-identical to a single render: gather points and every solver's
 //! random streams are keyed by (seed, pixel, sample) or by global indices,
@@ -17,62 +17,10 @@
 //! output lies wholly outside it ([`crate::solver::Frame::region`]), and whatever they
 //! write outside it is cropped away, so a solver that ignores the region is still correct.
 
-use crate::error::{Error, Result};
+use crate::film::region::{partition, Region};
 use crate::film::{self, Film};
+use crate::util::error::{Error, Result};
 use std::path::{Path, PathBuf};
-
-/// A rectangle of pixels `[x0, x1) × [y0, y1)` of the full image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Region {
-    pub x0: usize,
-    pub y0: usize,
-    pub x1: usize,
-    pub y1: usize,
-}
-
-impl Region {
-    pub fn width(&self) -> usize {
-        self.x1 - self.x0
-    }
-
-    pub fn height(&self) -> usize {
-        self.y1 - self.y0
-    }
-
-    /// Whether pixel `(x, y)` lies inside.
-    pub fn contains(&self, x: usize, y: usize) -> bool {
-        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
-    }
-
-    /// Whether the rectangle `[x0, x1) × [y0, y1)` meets this region.
-    pub fn meets(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> bool {
-        x0 < self.x1 && self.x0 < x1 && y0 < self.y1 && self.y0 < y1
-    }
-
-    /// Whether row-major pixel index `p` of an image `width` wide lies inside.
-    pub fn contains_index(&self, p: usize, width: usize) -> bool {
-        width > 0 && self.contains(p % width, p / width)
-    }
-
-    /// `x0,y0,x1,y1`, as recorded in the partial EXR.
-    pub fn to_text(&self) -> String {
-        format!("{},{},{},{}", self.x0, self.y0, self.x1, self.y1)
-    }
-}
-
-/// Part `k` (0-based) of `n` of a `width × height` image: the row band
-/// `[k·h/n, (k+1)·h/n)` over the full width. Row bands (rather than square tiles) keep the
-/// partition trivial to check and balance well when `n` divides the height; with
-/// `n > height` some parts are empty, which [`parse_part`] refuses.
-pub fn partition(width: usize, height: usize, k: usize, n: usize) -> Region {
-    let n = n.max(1);
-    Region {
-        x0: 0,
-        x1: width,
-        y0: k * height / n,
-        y1: (k + 1) * height / n,
-    }
-}
 
 /// Parses `K/N` (0 ≤ K < N, as Slurm's `--array=0-(N-1)` numbers tasks) and checks that
 /// every part of an image `height` rows high gets at least one row.
@@ -165,7 +113,7 @@ const MUST_AGREE: [&str; 5] = [
     keys::SCENE_HASH,
 ];
 
-/// The input digests ([`crate::provenance::INPUTS_KEY`]) are compared before
+/// The input digests ([`crate::util::provenance::INPUTS_KEY`]) are compared before
 /// `MUST_AGREE[INPUTS_AFTER]`: after the seed and the method.
 const INPUTS_AFTER: usize = 2;
 
@@ -178,17 +126,6 @@ const PER_PART: [&str; 5] = [
     "manylight.time_s",
     "manylight.shadow_rays",
 ];
-
-/// Copies `region` of `film` (the full image) into a film of the region's size.
-pub fn crop(film: &Film, region: Region) -> Film {
-    let mut out = Film::new(region.width(), region.height());
-    for y in region.y0..region.y1 {
-        let src = &film.pixels[y * film.width + region.x0..y * film.width + region.x1];
-        let dst = (y - region.y0) * out.width;
-        out.pixels[dst..dst + region.width()].copy_from_slice(src);
-    }
-    out
-}
 
 /// The metadata lines that make an EXR a partial image (part `k` of `n`).
 pub fn part_metadata(
@@ -350,15 +287,15 @@ pub fn merge(parts: &[PathBuf]) -> Result<Merged> {
             )));
         }
         let inputs = |p: &Part| {
-            get(&p.meta, crate::provenance::INPUTS_KEY)
-                .and_then(crate::provenance::parse_inputs_json)
+            get(&p.meta, crate::util::provenance::INPUTS_KEY)
+                .and_then(crate::util::provenance::parse_inputs_json)
                 .unwrap_or_default()
         };
         for (i, name) in MUST_AGREE.into_iter().enumerate() {
             // After the seed and the method, the inputs: an edited texture, mesh or
             // included file causes the differences of the hashes that follow.
             if i == INPUTS_AFTER {
-                if let Some(why) = crate::provenance::inputs_differ(
+                if let Some(why) = crate::util::provenance::inputs_differ(
                     &inputs(p),
                     &inputs(p0),
                     &format!("by {}", file_name(&p.path)),
@@ -534,24 +471,5 @@ mod tests {
         for bad in ["4/4", "1", "a/4", "0/0", "-1/4", "0/17"] {
             assert!(parse_part(bad, 16).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn crop_takes_the_region() {
-        let f = Film::from_pixels(3, 2, (0..6).map(|i| glam::Vec3::splat(i as f32)).collect())
-            .expect("size");
-        let c = crop(
-            &f,
-            Region {
-                x0: 1,
-                y0: 1,
-                x1: 3,
-                y1: 2,
-            },
-        );
-        assert_eq!(
-            c.pixels,
-            vec![glam::Vec3::splat(4.0), glam::Vec3::splat(5.0)]
-        );
     }
 }

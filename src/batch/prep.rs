@@ -16,7 +16,7 @@
 //! | 8 | `u64` FNV-1a hash of the tree section (guards against corruption) |
 //! | `T` | per kind (omni, oriented, directional): `u64` root (`u64::MAX`: none), `u64` node count, nodes of 64 bytes (16 little-endian `f32`/`u32` in [`LightNode`] field order) |
 //! | 8 | `u64` length `I` of the input list |
-//! | `I` | the scene's input files when it was prepared: a JSON list of `{path, sha256}` (paths through [`crate::provenance::escape_os`]) |
+//! | `I` | the scene's input files when it was prepared: a JSON list of `{path, sha256}` (paths through [`crate::util::provenance::escape_os`]) |
 //!
 //! A render that loads a preparation hashes the scene's inputs again and refuses the
 //! preparation when one differs (a texture or an included file edited since), naming it.
@@ -26,11 +26,11 @@
 //! built with the scene diagonal and seed that Lightcuts uses, so a loaded tree equals a
 //! rebuilt one and the image is unchanged.
 
-use crate::error::{Error, Result};
+use crate::batch::part::Fnv;
 use crate::light::tree::{Kind, LightNode, LightTree, LightTrees};
 use crate::light::{io, LightSet};
-use crate::part::Fnv;
 use crate::scene::Scene;
+use crate::util::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"MLPREP\0\x02";
@@ -42,7 +42,7 @@ const MAGIC_V1: &[u8; 8] = b"MLPREP\0\x01";
 /// settings after command-line overrides. Materials and textures of referenced files are
 /// covered only through the scene file (documented limitation).
 pub fn scene_hash(scene: &Scene) -> u64 {
-    let text = crate::input::read(&scene.path).unwrap_or_default();
+    let text = crate::util::input::read(&scene.path).unwrap_or_default();
     let mut h = Fnv::default()
         .bytes(&text)
         .str(&format!("{:?}", scene.camera))
@@ -137,13 +137,13 @@ fn decode_trees(b: &[u8], set: &LightSet, path: &Path) -> Result<LightTrees> {
             };
             let children_ok = n.is_leaf() || ((n.left as usize) < i && (n.right as usize) < i);
             // A node's intensity sums at most `MAX_VPLS` lights of the bounded intensity, and
-            // its box holds in-bounds positions ([`crate::limits`]).
-            let max = crate::limits::MAX_VPL_INTENSITY * crate::limits::MAX_VPLS as f32;
-            let values_ok = crate::limits::position_ok(n.min)
-                && crate::limits::position_ok(n.max)
+            // its box holds in-bounds positions ([`crate::util::limits`]).
+            let max = crate::util::limits::MAX_VPL_INTENSITY * crate::util::limits::MAX_VPLS as f32;
+            let values_ok = crate::util::limits::position_ok(n.min)
+                && crate::util::limits::position_ok(n.max)
                 && n.axis.is_finite()
                 && n.cone_angle.is_finite()
-                && crate::limits::emission_ok(n.intensity, max);
+                && crate::util::limits::emission_ok(n.intensity, max);
             if !values_ok {
                 return Err(bad(format!(
                     "node {i} holds non-finite or out-of-range values"
@@ -206,7 +206,8 @@ pub fn stage(
     let vpls = io::encode(set);
     let tree_bytes = trees.map(encode_trees).unwrap_or_default();
     let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
-    let inputs = crate::provenance::inputs_json(&crate::provenance::hash_inputs(&paths)?);
+    let inputs =
+        crate::util::provenance::inputs_json(&crate::util::provenance::hash_inputs(&paths)?);
     let mut bytes = Vec::with_capacity(48 + vpls.len() + tree_bytes.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&scene_hash(scene).to_le_bytes());
@@ -228,7 +229,7 @@ pub fn stage(
 /// length; `None` when the file cannot be read (the loader then reports why).
 pub fn vpl_bytes(path: &Path) -> Option<u64> {
     use std::io::Read;
-    let (mut f, len) = crate::input::open(path).ok()?;
+    let (mut f, len) = crate::util::input::open(path).ok()?;
     let mut head = [0u8; 32];
     f.read_exact(&mut head).ok()?;
     let n = u64::from_le_bytes(head[24..32].try_into().ok()?);
@@ -238,7 +239,7 @@ pub fn vpl_bytes(path: &Path) -> Option<u64> {
 /// Reads a preparation and checks it was made for `scene` (same [`scene_hash`], seed);
 /// returns the VPLs and, when stored, their light trees.
 pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)> {
-    let bytes = crate::input::read(path)?;
+    let bytes = crate::util::input::read(path)?;
     let bad = |m: String| Error::input(path, None, m);
     if bytes.len() >= 8 && &bytes[..8] == MAGIC_V1 {
         return Err(bad(
@@ -296,15 +297,22 @@ pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)
     }
     let recorded = std::str::from_utf8(recorded)
         .ok()
-        .and_then(crate::provenance::parse_inputs_json)
+        .and_then(crate::util::provenance::parse_inputs_json)
         .ok_or_else(truncated)?;
     let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
-    let now = crate::provenance::hash_inputs(&paths)?;
+    let now = crate::util::provenance::hash_inputs(&paths)?;
     let now: Vec<(String, String)> = now
         .iter()
-        .map(|i| (crate::provenance::escape_path(&i.path), i.sha256.clone()))
+        .map(|i| {
+            (
+                crate::util::provenance::escape_path(&i.path),
+                i.sha256.clone(),
+            )
+        })
         .collect();
-    if let Some(why) = crate::provenance::inputs_differ(&recorded, &now, "when prepared", "now") {
+    if let Some(why) =
+        crate::util::provenance::inputs_differ(&recorded, &now, "when prepared", "now")
+    {
         return Err(bad(format!(
             "prepared from other inputs: {why}; run `manylight prepare` again"
         )));

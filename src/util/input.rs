@@ -3,7 +3,7 @@
 //! read is bounded by the length the file had when it was checked, so a file that grows
 //! while it is read cannot make the reader allocate without end.
 
-use crate::error::{Error, Result};
+use crate::util::error::{Error, Result};
 use std::fs::File;
 use std::io::Read;
 use std::path::Path;

@@ -26,12 +26,12 @@
 //! image: the figure is that of the band's content, and a batch request adds a safety
 //! factor on top of it.
 
-use crate::error::Result;
-use crate::memory;
-use crate::part::Region;
+use crate::film::region::Region;
 use crate::render::{self, RenderConfig};
 use crate::scene::Scene;
 use crate::solver;
+use crate::util::error::Result;
+use crate::util::memory;
 use indicatif::ProgressBar;
 use std::time::Instant;
 

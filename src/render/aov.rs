@@ -29,9 +29,9 @@
 //! Volume gather points (in a medium) are not surfaces and are left out of `albedo` and
 //! `normal`.
 
+use crate::film::region::Region;
 use crate::film::Channel;
 use crate::gather::GatherBuffer;
-use crate::part::Region;
 use crate::scene::Scene;
 use crate::visibility::{Hit, Visibility};
 use glam::Vec3;

@@ -1,6 +1,6 @@
 //! The rayon worker pool.
 
-use crate::limits::MAX_THREADS;
+use crate::util::limits::MAX_THREADS;
 
 /// Builds the global pool with `threads` workers (0 = one per core), refusing more than
 /// [`MAX_THREADS`]: rayon starts every worker at once, so an absurd count would exhaust

@@ -9,7 +9,7 @@
 //! allocates (VPLs, light trees, gather points, images, matrices) and checks the total.
 //! The budget is the smaller of `MemAvailable` and the room left in the process's cgroup.
 
-use crate::error::{Error, Result};
+use crate::util::error::{Error, Result};
 use std::mem::size_of;
 
 /// Bytes a run needs, by named part ("texture wood.png", "VPLs", …).

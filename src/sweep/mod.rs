@@ -18,6 +18,8 @@
 //! read "at equal error" (Walter et al. 2005 compare against brute force on the same lights,
 //! which is the `vpl_fraction = 1` point).
 
+pub mod plot;
+
 use crate::film::metrics::{self, DiffMetrics};
 use crate::film::{Film, FilmError};
 use crate::light::LightSet;
@@ -271,8 +273,9 @@ pub fn execute(
     metric: Metric,
     progress: &ProgressBar,
     mut each: impl FnMut(&RunResult, &Film) -> Result<(), FilmError>,
-) -> Result<SweepOutput, crate::error::Error> {
-    let diff_err = |e: metrics::DiffError| crate::error::Error::Usage(format!("reference: {e}"));
+) -> Result<SweepOutput, crate::util::error::Error> {
+    let diff_err =
+        |e: metrics::DiffError| crate::util::error::Error::Usage(format!("reference: {e}"));
     let (reference, own) = match reference {
         Some(r) => (r, None),
         None => {

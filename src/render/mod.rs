@@ -1,13 +1,18 @@
 //! One render from start to finish, without the command line: the scene's inputs
-//! ([`crate::solver::prepare`]), the pilot of `--target-error` ([`crate::target`]), the
-//! solve ([`crate::solver::solve`]) and the auxiliary layers ([`crate::aov`]). The render
+//! ([`crate::solver::prepare`]), the pilot of `--target-error` ([`crate::render::target`]), the
+//! solve ([`crate::solver::solve`]) and the auxiliary layers ([`crate::render::aov`]). The render
 //! command and the estimate call this.
 
-use crate::error::Result;
+pub mod aov;
+pub mod estimate;
+pub mod report;
+pub mod target;
+
 use crate::film::Film;
 use crate::light::{GenerateStats, LightSet};
 use crate::scene::Scene;
 use crate::solver::{self, Backend, Inputs, Prepare, Settings, SolverStats};
+use crate::util::error::Result;
 use crate::visibility::BackendKind;
 use indicatif::ProgressBar;
 use std::time::Instant;
@@ -22,12 +27,12 @@ pub struct RenderConfig {
     /// `methods` and `extra_memory` are filled by [`RenderConfig::prepare`].
     pub inputs: Prepare,
     /// Render only this region (`--part`); the film is then the region's size.
-    pub region: Option<crate::part::Region>,
-    /// Choose the method's knob for this mean relative error ([`crate::target`]).
+    pub region: Option<crate::film::region::Region>,
+    /// Choose the method's knob for this mean relative error ([`crate::render::target`]).
     pub target_error: Option<f64>,
-    /// Auxiliary layers to compute ([`crate::aov`]); those describing the method's work
+    /// Auxiliary layers to compute ([`crate::render::aov`]); those describing the method's work
     /// need a method that reports them ([`Settings::images`]).
-    pub aovs: Vec<crate::aov::Aov>,
+    pub aovs: Vec<crate::render::aov::Aov>,
 }
 
 impl RenderConfig {
@@ -67,7 +72,7 @@ impl RenderConfig {
     }
 
     /// The memory this render needs ([`crate::solver::inputs::memory_estimate`]).
-    pub fn memory_estimate(&self, scene: &Scene) -> crate::memory::Estimate {
+    pub fn memory_estimate(&self, scene: &Scene) -> crate::util::memory::Estimate {
         crate::solver::inputs::memory_estimate(scene, &self.prepare(scene))
     }
 }
@@ -91,7 +96,7 @@ pub struct RenderOutput {
     /// The settings rendered with: the configuration's, or the pilot's choice.
     pub settings: Box<dyn Settings>,
     /// What `--target-error`'s pilot found.
-    pub pilot: Option<crate::target::PilotReport>,
+    pub pilot: Option<crate::render::target::PilotReport>,
     pub lights: LightSet,
     pub generate: GenerateStats,
     pub solver: SolverStats,
@@ -141,7 +146,7 @@ pub fn effects(scene: &Scene, spp: usize) -> Vec<&'static str> {
 pub struct SetUp<'a> {
     pub inputs: Inputs<'a>,
     pub settings: Box<dyn Settings>,
-    pub pilot: Option<crate::target::PilotReport>,
+    pub pilot: Option<crate::render::target::PilotReport>,
 }
 
 /// Prepares the inputs of a render of `scene` with `cfg` and runs the pilot when it has a
@@ -159,8 +164,8 @@ pub fn set_up<'a>(
                 "{}: pilot for --target-error {e}",
                 cfg.settings.method()
             ));
-            let (s, report) = crate::target::choose(&inputs, cfg.settings.as_ref(), e)
-                .map_err(|e| crate::error::Error::Usage(format!("pilot: {e}")))?;
+            let (s, report) = crate::render::target::choose(&inputs, cfg.settings.as_ref(), e)
+                .map_err(|e| crate::util::error::Error::Usage(format!("pilot: {e}")))?;
             (s, Some(report))
         }
     };
@@ -180,7 +185,7 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
         pilot,
     } = set_up(scene, cfg, progress)?;
     let solved = solver::solve(&inputs, settings.as_ref(), cfg.region, progress);
-    let aovs = crate::aov::render(
+    let aovs = crate::render::aov::render(
         &cfg.aovs,
         scene,
         inputs.vis(),
@@ -188,7 +193,7 @@ pub fn render(scene: &Scene, cfg: &RenderConfig, progress: &ProgressBar) -> Resu
         &solved.stats.images,
         cfg.region,
     )
-    .map_err(|e| crate::error::Error::Usage(format!("--aovs: {e}")))?;
+    .map_err(|e| crate::util::error::Error::Usage(format!("--aovs: {e}")))?;
     let points = inputs.gather.points.len();
     let clamping = inputs.clamping.clone().map(|mut c| {
         c.finish(&solved.film);

@@ -32,9 +32,10 @@ pub enum Error {
     /// Image reading or writing.
     #[error(transparent)]
     Film(#[from] FilmError),
-    /// Visibility backend construction.
-    #[error(transparent)]
-    Backend(#[from] crate::visibility::BackendError),
+    /// Visibility backend construction (the backend's message,
+    /// [`crate::visibility::BackendError`]).
+    #[error("{0}")]
+    Backend(String),
     /// Two images that were to be identical are not (`diff --exact`): exit code 1.
     #[error("{0}")]
     Differ(String),

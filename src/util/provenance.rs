@@ -2,7 +2,7 @@
 //! the machine and threads, when it ran, its peak memory and a SHA-256 of every input, so
 //! that `sha256sum` confirms the files a result was made from.
 
-use crate::error::{Error, Result};
+use crate::util::error::{Error, Result};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::ffi::OsStr;
@@ -79,13 +79,13 @@ pub struct Provenance {
 
 /// The SHA-256 of the file at `path` and its length, read in 1 MiB pieces; a missing or
 /// non-regular file (a FIFO would block) is refused as every input is
-/// ([`crate::input::open`]).
+/// ([`crate::util::input::open`]).
 pub fn hash_file(path: &Path) -> Result<InputHash> {
     let io = |e: std::io::Error| Error::Io {
         path: path.to_path_buf(),
         source: e,
     };
-    let (f, len) = crate::input::open(path)?;
+    let (f, len) = crate::util::input::open(path)?;
     let mut f = f.take(len);
     let mut h = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
@@ -224,7 +224,7 @@ impl Provenance {
             threads: rayon::current_num_threads(),
             start: rfc3339(start),
             end: rfc3339(SystemTime::now()),
-            peak_memory_bytes: crate::memory::peak_rss(),
+            peak_memory_bytes: crate::util::memory::peak_rss(),
             inputs: hashed,
         }
     }

@@ -2,12 +2,12 @@
 //! metadata are both made from a [`RenderReport`], so the two never disagree.
 
 use crate::light::clamp::ClampReport;
-use crate::provenance::Provenance;
+use crate::render::target::PilotReport;
 use crate::render::{RenderConfig, RenderOutput, Timings};
 use crate::scene::{Scene, VplDistribution};
 use crate::solver::cut::spot::SpotMode;
 use crate::solver::VplSource;
-use crate::target::PilotReport;
+use crate::util::provenance::Provenance;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -47,7 +47,7 @@ pub struct GatherReport {
 /// A render's statistics: the stats JSON as a type.
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderReport {
-    /// [`crate::provenance::SCHEMA_VERSION`].
+    /// [`crate::util::provenance::SCHEMA_VERSION`].
     pub schema_version: u32,
     pub method: &'static str,
     /// The method's settings ([`crate::solver::SettingsData::to_json`]): those rendered
@@ -100,14 +100,14 @@ impl RenderReport {
         let per_pixel = |n: usize| n as f64 / pixels;
         let g = &out.generate;
         RenderReport {
-            schema_version: crate::provenance::SCHEMA_VERSION,
+            schema_version: crate::util::provenance::SCHEMA_VERSION,
             provenance,
             method: out.settings.method().name,
             settings: out.settings.to_json(),
             target_error: out.pilot.clone(),
             spot: cfg.spot_mode(),
             backend: out.backend,
-            scene: crate::provenance::escape_path(&scene.path),
+            scene: crate::util::provenance::escape_path(&scene.path),
             width: out.film.width,
             height: out.film.height,
             spp: cfg.inputs.spp,
