@@ -311,7 +311,7 @@ fn trace_camera_ray(
         match hit {
             None => {
                 // An escaping ray sees the environment.
-                if let Some(env) = &scene.environment {
+                if let Some(env) = &scene.environment() {
                     *le += env.eval(ray.dir.normalize()) * seen;
                 }
             }
@@ -319,8 +319,8 @@ fn trace_camera_ray(
                 if let Some(s) = scene.surface_at(&hit, ray.time) {
                     let wo = -ray.dir.normalize();
                     let front = s.ng.dot(wo) > 0.0;
-                    let e = scene.emitter_of[hit.prim as usize];
-                    if let Some(em) = scene.emitters.get(e as usize) {
+                    let e = scene.emitter_of()[hit.prim as usize];
+                    if let Some(em) = scene.emitters().get(e as usize) {
                         if front || em.two_sided {
                             *le += scene.emitted(em, hit.u, hit.v) * seen;
                         }

@@ -50,14 +50,14 @@ struct Lights {
 }
 
 fn lights(scene: &Scene) -> Lights {
-    let r2 = (0.5 * scene.bounds.diagonal().length()).powi(2);
+    let r2 = (0.5 * scene.bounds().diagonal().length()).powi(2);
     let mut list = Vec::new();
     let mut w = Vec::new();
-    for (i, e) in scene.emitters.iter().enumerate() {
+    for (i, e) in scene.emitters().iter().enumerate() {
         list.push(Light::Area(i as u32));
         w.push(f64::from(luminance(e.power())));
     }
-    for (i, l) in scene.point_lights.iter().enumerate() {
+    for (i, l) in scene.point_lights().iter().enumerate() {
         list.push(Light::Point(i as u32));
         w.push(f64::from(luminance(l.intensity) * 4.0 * PI));
     }
@@ -65,11 +65,11 @@ fn lights(scene: &Scene) -> Lights {
         list.push(Light::Directional(i as u32));
         w.push(f64::from(luminance(l.irradiance) * PI * r2));
     }
-    for (i, l) in scene.spot_lights.iter().enumerate() {
+    for (i, l) in scene.spot_lights().iter().enumerate() {
         list.push(Light::Spot(i as u32));
         w.push(f64::from(luminance(l.power())));
     }
-    if let Some(env) = &scene.environment {
+    if let Some(env) = &scene.environment() {
         list.push(Light::Environment);
         w.push(f64::from(luminance(env.integral()) * PI * r2));
     }
@@ -93,7 +93,7 @@ fn next_event(
     let p = p as f32;
     let (c, ray) = match ls.list[k] {
         Light::Area(e) => {
-            let em = &scene.emitters[e as usize];
+            let em = &scene.emitters()[e as usize];
             let [p0, p1, p2] = scene.triangle(em.triangle);
             let (b1, b2) = uniform_triangle(rng.next2());
             let y = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2;
@@ -105,7 +105,7 @@ fn next_event(
             (ctx.oriented(&l), ctx.segment_to(y))
         }
         Light::Point(i) => {
-            let pl = &scene.point_lights[i as usize];
+            let pl = &scene.point_lights()[i as usize];
             let l = OmniVpl {
                 position: pl.position,
                 intensity: pl.intensity / p,
@@ -121,13 +121,13 @@ fn next_event(
             (ctx.directional(&l), Some(ctx.ray_towards(d.direction)))
         }
         Light::Spot(i) => {
-            let sl = &scene.spot_lights[i as usize];
+            let sl = &scene.spot_lights()[i as usize];
             let mut l = crate::light::spot::towards(sl, ctx.gp.position);
             l.intensity /= p;
             (ctx.omni(&l), ctx.segment_to(sl.position))
         }
         Light::Environment => {
-            let Some(env) = &scene.environment else {
+            let Some(env) = &scene.environment() else {
                 return Rgb::ZERO;
             };
             let Some((w, l, pdf)) = env.sample(rng.next2(), rng.next2()) else {

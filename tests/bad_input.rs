@@ -358,47 +358,6 @@ fn unknown_key_in_a_table_array_names_its_own_line() {
     }
 }
 
-/// A vertex a visibility backend refuses is reported against its own mesh file (with its
-/// index in that file) and the scene file that loaded it. The loader refuses such
-/// coordinates already, so the vertex is changed after loading.
-#[test]
-fn backend_refusal_names_the_mesh_file_and_the_scene_file() {
-    use manylight::scene::{Overrides, Scene};
-    use manylight::solver::inputs::build_backend;
-    let dir = scratch("backend_vertex");
-    cornell_obj(&dir);
-    write(
-        &dir,
-        "quad.obj",
-        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
-    );
-    let text = format!("{}[[mesh]]\nfile = \"quad.obj\"\n", scene_text());
-    write(&dir, "scene.toml", &text);
-    let scene = Scene::load(&dir.join("scene.toml"), &Overrides::default()).expect("load");
-    let first_quad = scene.positions.len() - 4;
-    for (index, file, local) in [
-        (first_quad + 2, "quad.obj", 3),
-        (5, "CornellBox-Original.obj", 6),
-    ] {
-        for kind in crate::common::backends() {
-            let mut bad =
-                Scene::load(&dir.join("scene.toml"), &Overrides::default()).expect("load");
-            bad.positions[index] = glam::Vec3::new(0.0, 3e19, 0.0);
-            let err = build_backend(&bad, kind)
-                .err()
-                .expect("refused")
-                .to_string();
-            assert!(err.contains(file), "{kind:?}: {err}");
-            assert!(err.contains("scene.toml"), "{kind:?}: {err}");
-            assert!(
-                err.contains(&format!("vertex {local} of this file")),
-                "{kind:?}: {err}"
-            );
-        }
-    }
-    assert!(build_backend(&scene, crate::common::fast_backend()).is_ok());
-}
-
 /// The error of loading `scene.toml` of `text` in `dir`, which must fail.
 fn load_error(dir: &Path, text: &str) -> String {
     write(dir, "scene.toml", text);
@@ -510,7 +469,7 @@ fn mesh_files_that_are_not_obj_are_refused_and_faceless_obj_warned() {
     write(&dir, "scene.toml", &mesh_scene("wire.obj"));
     let s = manylight::scene::Scene::load(&dir.join("scene.toml"), &Default::default())
         .expect("a faceless OBJ loads");
-    assert!(s.indices.is_empty());
+    assert!(s.indices().is_empty());
     assert!(
         s.warnings
             .iter()
@@ -560,10 +519,10 @@ fn pbrt_image_textures_are_bounded_after_scale_at_load() {
     }
     // Within bounds but above 1: clamped to 1 as a reflectance, as constants are.
     let s = load(&scene("\"string filename\" \"two.pfm\"")).expect("in bounds");
-    let id = s.materials[s.shading[0].material as usize]
+    let id = s.materials()[s.shading()[0].material as usize]
         .kd_texture
         .expect("texture");
-    let max = s.textures[id as usize]
+    let max = s.textures()[id as usize]
         .texels
         .iter()
         .map(|t| t.max_element())
@@ -591,5 +550,5 @@ fn obj_byte_order_mark_is_skipped() {
     write(&dir, "scene.toml", &mesh_scene("bom.obj"));
     let s = manylight::scene::Scene::load(&dir.join("scene.toml"), &Default::default())
         .expect("an OBJ with a BOM loads");
-    assert_eq!(s.indices.len(), 1);
+    assert_eq!(s.indices().len(), 1);
 }

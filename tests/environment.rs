@@ -121,14 +121,14 @@ fn one_texel_map_matches_a_directional_light() {
         if !with_env {
             b.directional(-towards, Rgb::splat(lt * omega));
         }
-        let mut s = b.build(
+        let mut parts = b.parts(
             camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, 16, 16),
             vpl(0, 0, 3),
         );
         if with_env {
-            s.environment = Some(env.clone());
+            parts.environment = Some(env.clone());
         }
-        s
+        Scene::assemble(parts)
     };
     let (se, sd) = (build(true), build(false));
     let vis = visibility::build(fast_backend(), se.geometry()).expect("backend");
@@ -212,7 +212,7 @@ fn scene_files_load_environment_maps() {
         "[vpl]\nenv_count = 77\n",
     )
     .expect("scene");
-    let env = s.environment.as_ref().expect("environment");
+    let env = s.environment().expect("environment");
     assert_eq!((env.width, env.height, env.vpl_count), (8, 4, 77));
     assert_eq!(env.texels[5], Vec3::splat(10.0), "scale applies");
     assert!((env.rotation - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
@@ -222,7 +222,7 @@ fn scene_files_load_environment_maps() {
     )
     .expect("scene");
     assert_eq!(
-        s.environment.as_ref().map(|e| e.vpl_count),
+        s.environment().map(|e| e.vpl_count),
         Some(manylight::scene::DEFAULT_ENV_VPLS)
     );
     for (light, vpl, what) in [
@@ -273,7 +273,7 @@ fn sun_sky_becomes_environment_and_sun_lights() {
     assert_eq!(s.directional.len(), manylight::light::sky::SUN_VPLS);
     let total: Rgb = s.directional.iter().map(|d| d.irradiance).sum();
     assert!((total.x - 160.0).abs() < 1e-2, "{total}");
-    let env = s.environment.as_ref().expect("sky");
+    let env = s.environment().expect("sky");
     // The sky is black below the horizon and bright above.
     assert_eq!(env.eval(-Vec3::Y), Rgb::ZERO);
     assert!(env.eval(Vec3::Y).min_element() > 0.0);
@@ -323,7 +323,7 @@ fn textured_emitter_samples_by_texel_power() {
     )
     .expect("scene");
     let scene = Scene::load(&dir.join("scene.toml"), &Overrides::default()).expect("scene");
-    assert_eq!(scene.emitters.len(), 2);
+    assert_eq!(scene.emitters().len(), 2);
     // Mean radiance 1 (= 2 × 1/2), so the power is π·1·A.
     let power = scene.area_power();
     assert!((power.x / (PI * 4.0) - 1.0).abs() < 0.02, "power {power}");
@@ -381,7 +381,7 @@ fn spot_light_matches_the_closed_form_in_every_solver() {
         cos_inner: 25f32.to_radians().cos(),
         cos_outer: 35f32.to_radians().cos(),
     };
-    scene.spot_lights.push(spot);
+    scene.add_spot_light(spot);
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let lights = light::generate(&scene, vis.as_ref()).0;
     let i = inputs(&scene, vis.as_ref(), lights, 1, 1);
@@ -427,7 +427,7 @@ fn spot_light_matches_the_closed_form_in_every_solver() {
         direction: -Vec3::Y,
         ..spot
     };
-    scene.spot_lights.push(s);
+    scene.add_spot_light(s);
     let vis = visibility::build(fast_backend(), scene.geometry()).expect("backend");
     let (set, _) = light::generate_paths(&scene, vis.as_ref(), 40_000);
     let total: f32 = set.oriented.iter().map(|v| v.intensity.x * PI).sum();
@@ -452,7 +452,7 @@ fn scene_files_load_spot_lights() {
     };
     let s = load("[[light]]\ntype = \"spot\"\nposition = [0.0, 2.0, 0.0]\ndirection = [0.0, -2.0, 0.0]\nintensity = [5.0, 5.0, 5.0]\ncone_angle = 40.0\nfalloff_start = 30.0\n")
         .expect("scene");
-    let sp = s.spot_lights[0];
+    let sp = s.spot_lights()[0];
     assert_eq!(sp.direction, -Vec3::Y);
     assert!((sp.cos_outer - 40f32.to_radians().cos()).abs() < 1e-6);
     assert_eq!(sp.falloff(1.0), 1.0);
@@ -501,7 +501,7 @@ fn many_spot_lights_are_cut_within_the_error_band() {
         let [u, v] = rng.next2();
         let [a, c] = rng.next2();
         let outer = 15.0 + 50.0 * c;
-        scene.spot_lights.push(SpotLight {
+        scene.add_spot_light(SpotLight {
             position: Vec3::new(4.0 * u - 2.0, 1.5 + rng.next_f32(), 4.0 * v - 2.0),
             direction: Vec3::new(0.6 * a - 0.3, -1.0, 0.6 * rng.next_f32() - 0.3).normalize(),
             intensity: Rgb::new(0.03, 0.02, 0.015) * (0.2 + rng.next_f32()),

@@ -241,7 +241,7 @@ fn degenerate_triangles_do_not_break_anything(methods: &[&'static Method]) {
         camera(Vec3::new(0.0, 0.0, 0.9), Vec3::ZERO, 16, 12),
         vpl(500, 2, 1),
     );
-    assert_eq!(scene.emitters.len(), 2, "zero-area emitters are skipped");
+    assert_eq!(scene.emitters().len(), 2, "zero-area emitters are skipped");
     render_all(methods, &scene, &generated(&scene));
 }
 

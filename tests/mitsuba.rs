@@ -44,9 +44,9 @@ fn transforms_compose_in_document_order_like_hand_computed_matrices() {
         )),
     );
     assert!(
-        close(s.positions[1], Vec3::new(-2.0, 4.0, 6.0)),
+        close(s.positions()[1], Vec3::new(-2.0, 4.0, 6.0)),
         "{}",
-        s.positions[1]
+        s.positions()[1]
     );
     // A row-major matrix then a scale: 2·((1, −1, 0) + (5, 6, 7)).
     let s = load(
@@ -56,9 +56,9 @@ fn transforms_compose_in_document_order_like_hand_computed_matrices() {
         )),
     );
     assert!(
-        close(s.positions[1], Vec3::new(12.0, 10.0, 14.0)),
+        close(s.positions()[1], Vec3::new(12.0, 10.0, 14.0)),
         "{}",
-        s.positions[1]
+        s.positions()[1]
     );
     // An axis given as a value, and a 3×3 matrix.
     let s = load(
@@ -68,9 +68,9 @@ fn transforms_compose_in_document_order_like_hand_computed_matrices() {
         )),
     );
     assert!(
-        close(s.positions[1], Vec3::new(-1.0, 1.0, 0.0)),
+        close(s.positions()[1], Vec3::new(-1.0, 1.0, 0.0)),
         "{}",
-        s.positions[1]
+        s.positions()[1]
     );
     // look_at from (1, 2, 3) along +z with +y up: x = up × z = +x, a pure translation.
     let s = load(
@@ -80,9 +80,9 @@ fn transforms_compose_in_document_order_like_hand_computed_matrices() {
         )),
     );
     assert!(
-        close(s.positions[1], Vec3::new(2.0, 1.0, 3.0)),
+        close(s.positions()[1], Vec3::new(2.0, 1.0, 3.0)),
         "{}",
-        s.positions[1]
+        s.positions()[1]
     );
 }
 
@@ -106,15 +106,15 @@ fn both_versions_spellings_load_the_same_scene() {
 </scene>"#;
     let a = load("mitsuba_v3", v3);
     let b = load("mitsuba_v06", v06);
-    assert_eq!(a.positions, b.positions);
-    assert!(close(a.positions[0], Vec3::new(2.0, -1.0, 0.0)));
+    assert_eq!(a.positions(), b.positions());
+    assert!(close(a.positions()[0], Vec3::new(2.0, -1.0, 0.0)));
     assert_eq!(
         (a.spp, a.vpl.max_bounces),
         (7, 3),
         "max_depth 5 = 3 bounces after direct"
     );
     assert_eq!((b.spp, b.vpl.max_bounces), (7, 3));
-    let m = |s: &Scene| s.materials[s.shading[0].material as usize].clone();
+    let m = |s: &Scene| s.materials()[s.shading()[0].material as usize].clone();
     let (ma, mb) = (m(&a), m(&b));
     assert!(ma.ks.x > 0.0 && ma.kd.x > 0.0 && ma.ns > 1.0);
     assert_eq!((ma.kd, ma.ks, ma.ns), (mb.kd, mb.ks, mb.ns));
@@ -126,7 +126,7 @@ fn both_versions_spellings_load_the_same_scene() {
     let c3 = load("mitsuba_conductor3", &cond("3.0.0"));
     let c06 = load("mitsuba_conductor06", &cond("0.6.0"));
     // A smooth conductor is a mirror of its normal-incidence reflectance.
-    let f0 = |s: &Scene| match s.materials[s.shading[0].material as usize].specular {
+    let f0 = |s: &Scene| match s.materials()[s.shading()[0].material as usize].specular {
         Some(manylight::scene::Specular::Mirror { f0 }) => f0,
         other => panic!("not a mirror: {other:?}"),
     };
@@ -235,7 +235,7 @@ fn refs_name_bsdfs_and_textures_and_aliases_and_missing_ids_are_errors() {
 <shape type="rectangle"><ref id="textured"/></shape>
 <shape type="rectangle"/>"#;
     let s = load_in(&dir, &scene(body)).expect("scene");
-    let m = |t: usize| s.materials[s.shading[t].material as usize].clone();
+    let m = |t: usize| s.materials()[s.shading()[t].material as usize].clone();
     assert_eq!(m(0).kd, Vec3::new(1.0, 0.0, 0.0));
     assert!(m(2).kd_texture.is_some());
     assert_eq!(m(4).kd, Vec3::splat(0.5), "the default bsdf");
@@ -278,9 +278,9 @@ fn includes_are_relative_to_the_including_file() {
         &scene("<include filename=\"parts/a.xml\"/><shape type=\"cube\"><ref id=\"g\"/></shape>"),
     )
     .expect("scene");
-    assert_eq!(s.indices.len(), 12);
-    assert_eq!(s.materials[s.shading[0].material as usize].kd, Vec3::Y);
-    assert!(s.inputs.iter().any(|p| p.ends_with("parts/b.xml")));
+    assert_eq!(s.indices().len(), 12);
+    assert_eq!(s.materials()[s.shading()[0].material as usize].kd, Vec3::Y);
+    assert!(s.inputs().iter().any(|p| p.ends_with("parts/b.xml")));
     let e = load_in(&dir, &scene("<include filename=\"none.xml\"/>"))
         .map(|_| ())
         .expect_err("missing");
@@ -314,18 +314,18 @@ fn shapes_tessellate_and_flip_normals_turns_the_emitting_side() {
 <shape type="ply"><string name="filename" value="tri.ply"/></shape>"#;
     let s = load_in(&dir, &scene(body)).expect("scene");
     assert!(s
-        .positions
+        .positions()
         .iter()
         .any(|p| close(*p, Vec3::new(5.5, 0.0, 0.0))));
     assert!(
-        s.positions
+        s.positions()
             .iter()
             .any(|p| close(*p, Vec3::new(1.0, 1.0, 1.0))),
         "cube corner"
     );
     assert!(
-        s.inputs.iter().any(|p| p.ends_with("tri.ply"))
-            && s.inputs.iter().any(|p| p.ends_with("tri.obj"))
+        s.inputs().iter().any(|p| p.ends_with("tri.ply"))
+            && s.inputs().iter().any(|p| p.ends_with("tri.obj"))
     );
     let area = r#"<emitter type="area"><rgb name="radiance" value="1 1 1"/></emitter>"#;
     for (flip, want) in [("false", Vec3::Z), ("true", -Vec3::Z)] {
@@ -336,7 +336,7 @@ fn shapes_tessellate_and_flip_normals_turns_the_emitting_side() {
             );
             let s = load_in(&dir, &scene(&shape)).expect("scene");
             assert!(
-                s.emitters.iter().all(|e| close(e.normal, want)),
+                s.emitters().iter().all(|e| close(e.normal, want)),
                 "{ty} flip {flip}"
             );
         }
@@ -350,7 +350,7 @@ fn shapes_tessellate_and_flip_normals_turns_the_emitting_side() {
         );
         let s = load_in(&dir, &scene(&shape)).expect("scene");
         assert!(
-            s.emitters.iter().all(|e| close(e.normal, want)),
+            s.emitters().iter().all(|e| close(e.normal, want)),
             "{ty} mirrored"
         );
     }
@@ -382,7 +382,7 @@ fn white_plastic_conserves_energy_and_loses_the_coats_share_to_the_gloss() {
     };
     let body = plastic(true, 1.0) + &plastic(false, 0.5) + &plastic(true, 0.5);
     let s = load("mitsuba_white_plastic", &scene(&body));
-    let m = |t: usize| s.materials[s.shading[t].material as usize].clone();
+    let m = |t: usize| s.materials()[s.shading()[t].material as usize].clone();
     // Egan & Hilgeman's fit (1979) of the internal diffuse reflectance of η = 1.5, and
     // the external one by reciprocity, F̄ = 1 − η²(1 − F̄ᵢ).
     let fi = -1.440 / 2.25 + 0.710 / 1.5 + 0.668 + 0.0636 * 1.5;
@@ -419,7 +419,7 @@ fn bsdfs_map_onto_lambert_and_phong_with_warnings() {
 <shape type="rectangle"><bsdf type="null"/></shape>
 <shape type="rectangle"><bsdf type="principled"/></shape>"##;
     let s = load("mitsuba_bsdfs", &scene(body));
-    let m = |t: usize| s.materials[s.shading[t].material as usize].clone();
+    let m = |t: usize| s.materials()[s.shading()[t].material as usize].clone();
     assert!(
         (m(0).kd.x - 0.2158).abs() < 1e-3,
         "sRGB #80 decoded: {}",
@@ -444,10 +444,10 @@ fn bsdfs_map_onto_lambert_and_phong_with_warnings() {
         Some(Specular::Glass { thin: true, .. })
     ));
     assert_eq!(
-        s.indices.len(),
+        s.indices().len(),
         12,
         "null is not rendered: {}",
-        s.indices.len()
+        s.indices().len()
     );
     assert!(has_warning(&s, "one-sided bsdf rendered two-sided"));
     assert!(has_warning(&s, "\"principled\" unsupported"));
@@ -463,16 +463,22 @@ fn emitters_become_point_spot_directional_and_environment_lights() {
 <emitter type="constant"><rgb name="radiance" value="0.1"/></emitter>
 <shape type="rectangle"/>"#;
     let s = load("mitsuba_emitters", &scene(body));
-    assert!(close(s.point_lights[0].position, Vec3::new(1.0, 2.0, 3.0)));
-    assert_eq!(s.point_lights[0].intensity, Vec3::new(4.0, 5.0, 6.0));
-    assert!(close(s.point_lights[1].position, Vec3::new(-1.0, 0.0, 0.0)));
-    let sp = &s.spot_lights[0];
+    assert!(close(
+        s.point_lights()[0].position,
+        Vec3::new(1.0, 2.0, 3.0)
+    ));
+    assert_eq!(s.point_lights()[0].intensity, Vec3::new(4.0, 5.0, 6.0));
+    assert!(close(
+        s.point_lights()[1].position,
+        Vec3::new(-1.0, 0.0, 0.0)
+    ));
+    let sp = &s.spot_lights()[0];
     assert!(close(sp.position, Vec3::new(0.0, 5.0, 0.0)) && close(sp.direction, -Vec3::Y));
     assert!((sp.cos_outer - 40f32.to_radians().cos()).abs() < 1e-6);
     assert!((sp.cos_inner - 30f32.to_radians().cos()).abs() < 1e-6);
     assert!(close(s.directional[0].direction, -Vec3::Y));
     assert_eq!(s.directional[0].irradiance, Vec3::splat(2.0));
-    assert!(s.environment.is_some());
+    assert!(s.environment().is_some());
     // An envmap whose file is missing: a warning and a constant environment.
     let s = load(
         "mitsuba_envmap_missing",
@@ -481,7 +487,7 @@ fn emitters_become_point_spot_directional_and_environment_lights() {
         ),
     );
     assert!(
-        has_warning(&s, "scene.xml:6") && s.environment.is_some(),
+        has_warning(&s, "scene.xml:6") && s.environment().is_some(),
         "{:?}",
         s.warnings
     );
@@ -540,7 +546,7 @@ fn bundled_mitsuba_cornell_box_matches_its_obj_twin() {
     let m = Scene::load(&repo().join("scenes/cornell_mitsuba/scene.xml"), &ov).expect("xml");
     let o = Scene::load(&repo().join("scenes/cornell_bitterli/scene.toml"), &ov).expect("obj");
     assert!((m.area_power() - o.area_power()).abs().max_element() < 1e-4);
-    assert!(m.emitters.iter().all(|e| close(e.normal, -Vec3::Y)));
+    assert!(m.emitters().iter().all(|e| close(e.normal, -Vec3::Y)));
     let (mc, oc) = (&m.camera, &o.camera);
     assert!(close(mc.position, oc.position) && (mc.fov_y - oc.fov_y).abs() < 1e-5);
     assert_eq!((mc.width, mc.height, m.spp), (oc.width, oc.height, 4));
@@ -549,17 +555,17 @@ fn bundled_mitsuba_cornell_box_matches_its_obj_twin() {
     let dir = mc.ray(0.5, 128.0).dir;
     assert!(dir.x < 0.0 && (dir - oc.ray(0.5, 128.0).dir).length() < 1e-5);
     assert!(
-        m.bounds.min.abs_diff_eq(o.bounds.min, 1e-5)
-            && m.bounds.max.abs_diff_eq(o.bounds.max, 1e-5)
+        m.bounds().min.abs_diff_eq(o.bounds().min, 1e-5)
+            && m.bounds().max.abs_diff_eq(o.bounds().max, 1e-5)
     );
     // The same surfaces: equal total area per reflectance.
     let area = |s: &Scene, kd: Vec3| -> f32 {
-        s.indices
+        s.indices()
             .iter()
-            .zip(&s.shading)
-            .filter(|(_, sh)| close(s.materials[sh.material as usize].kd, kd))
+            .zip(s.shading())
+            .filter(|(_, sh)| close(s.materials()[sh.material as usize].kd, kd))
             .map(|(t, _)| {
-                let [a, b, c] = t.map(|i| s.positions[i as usize]);
+                let [a, b, c] = t.map(|i| s.positions()[i as usize]);
                 0.5 * (b - a).cross(c - a).length()
             })
             .sum()
@@ -688,7 +694,7 @@ fn mesh_files_that_are_not_meshes_of_their_type_are_errors_at_the_shape() {
     }
     // A real OBJ without faces: a warning, nothing rendered.
     let s = load_in(&dir, &shape("obj", "points.obj")).expect("points");
-    assert!(s.indices.is_empty());
+    assert!(s.indices().is_empty());
     assert!(
         has_warning(&s, "scene.xml:6:") && has_warning(&s, "\"points.obj\" has no faces"),
         "{:?}",
@@ -779,7 +785,7 @@ fn texels_out_of_bounds_are_refused_at_load_naming_the_file_and_line() {
         &scene(r#"<emitter type="envmap"><string name="filename" value="bright.pfm"/><float name="scale" value="2"/></emitter>"#),
     )
     .expect("in bounds");
-    assert!(s.environment.is_some());
+    assert!(s.environment().is_some());
 }
 
 #[test]
@@ -794,7 +800,7 @@ fn radiance_hdr_images_keep_their_values_above_one() {
         &scene(r#"<emitter type="envmap"><string name="filename" value="sky.hdr"/></emitter>"#),
     )
     .expect("scene");
-    let env = s.environment.expect("environment");
+    let env = s.environment().expect("environment");
     let max = env
         .texels
         .iter()

@@ -220,7 +220,7 @@ fn sliding_occluder_blocks_its_fraction_of_the_shutter() {
             );
         }
         b.point(p(0.0, 1.0, 0.0), Rgb::ONE);
-        let mut s = b.build(cam.clone(), vpl(0, 0, 3));
+        let mut parts = b.parts(cam.clone(), vpl(0, 0, 3));
         if bar {
             let slide = RigidMotion {
                 translate: Vec3::new(0.4, 0.0, 0.0),
@@ -229,9 +229,10 @@ fn sliding_occluder_blocks_its_fraction_of_the_shutter() {
                 pivot: None,
                 steps: 2,
             };
-            s.motion = Some(motion::build([0.0, 1.0], &s.positions, &[(6..12, slide)]));
+            let positions = &parts.data.positions;
+            parts.motion = Some(motion::build([0.0, 1.0], positions, &[(6..12, slide)]));
         }
-        s
+        Scene::assemble(parts)
     };
     let (moving, open) = (make(true), make(false));
     assert!(moving.has_motion() && !open.has_motion());
@@ -336,14 +337,8 @@ fn motion_blur_averages_the_open_and_close_images() {
     let cfg = config(&scene, &BRUTE, fast_backend(), spp);
     let blurred = run(&scene, &cfg).film;
     // The same box frozen at shutter open and at close (all time steps = one of the ends).
-    let freeze = |k: usize| {
-        let mut s = scene.clone();
-        let m = s.motion.take().expect("moving scene");
-        let n = s.positions.len();
-        s.positions = m.positions[k * n..(k + 1) * n].to_vec();
-        s
-    };
-    let steps = scene.motion.as_ref().expect("moving").steps;
+    let freeze = |k: usize| scene.frozen_at(k).expect("moving scene");
+    let steps = scene.motion().expect("moving").steps;
     let at_open = run(&freeze(0), &cfg).film;
     let at_close = run(&freeze(steps - 1), &cfg).film;
     let (mut lo, mut hi, mut mid, mut swept) = (0.0, 0.0, 0.0, 0);

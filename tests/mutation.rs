@@ -466,18 +466,18 @@ fn check_scene(s: &Scene) -> Oracle {
     if !c.aperture.is_finite() || !c.focus_distance.is_finite() {
         return Err("camera lens not finite".into());
     }
-    if let Some(i) = s.positions.iter().position(|&p| !fin(p)) {
+    if let Some(i) = s.positions().iter().position(|&p| !fin(p)) {
         return Err(format!("vertex {i} not finite"));
     }
-    if s.indices.len() != s.shading.len() {
+    if s.indices().len() != s.shading().len() {
         return Err("shading does not match the triangles".into());
     }
-    let nv = s.positions.len() as u32;
-    if s.indices.iter().flatten().any(|&i| i >= nv) {
+    let nv = s.positions().len() as u32;
+    if s.indices().iter().flatten().any(|&i| i >= nv) {
         return Err("triangle index out of range".into());
     }
-    for sh in &s.shading {
-        if sh.material as usize >= s.materials.len() {
+    for sh in s.shading() {
+        if sh.material as usize >= s.materials().len() {
             return Err("material index out of range".into());
         }
         if !sh.uvs.iter().all(|uv| uv.is_finite())
@@ -486,22 +486,22 @@ fn check_scene(s: &Scene) -> Oracle {
             return Err("shading not finite".into());
         }
     }
-    for m in &s.materials {
+    for m in s.materials() {
         if !(fin(m.kd) && fin(m.ks) && fin(m.ke) && m.ns.is_finite()) {
             return Err(format!("material {} not finite", m.name));
         }
     }
-    for e in &s.emitters {
+    for e in s.emitters() {
         if !(fin(e.radiance) && e.area.is_finite() && fin(e.normal)) {
             return Err("emitter not finite".into());
         }
     }
-    for l in &s.point_lights {
+    for l in s.point_lights() {
         if !(fin(l.position) && fin(l.intensity)) {
             return Err("point light not finite".into());
         }
     }
-    for l in &s.spot_lights {
+    for l in s.spot_lights() {
         let usable = fin(l.position)
             && fin(l.direction)
             && fin(l.intensity)
@@ -517,7 +517,7 @@ fn check_scene(s: &Scene) -> Oracle {
             return Err("directional light not finite".into());
         }
     }
-    if let Some(env) = &s.environment {
+    if let Some(env) = &s.environment() {
         if env
             .texels
             .iter()
@@ -533,13 +533,13 @@ fn check_scene(s: &Scene) -> Oracle {
             return Err("medium not finite".into());
         }
     }
-    if let Some(m) = &s.motion {
+    if let Some(m) = &s.motion() {
         if m.positions.iter().any(|&p| !fin(p)) {
             return Err("moving vertex not finite".into());
         }
     }
-    if !s.positions.is_empty() && !s.diagonal().is_finite() {
-        return Err(format!("scene bounds not finite: {:?}", s.bounds));
+    if !s.positions().is_empty() && !s.diagonal().is_finite() {
+        return Err(format!("scene bounds not finite: {:?}", s.bounds()));
     }
     Ok(Verdict::Accepted)
 }

@@ -46,7 +46,7 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
     let path = repo().join("scenes/cornell_mcguire/scene.toml");
     let mut scene = Scene::load(&path, &ov).expect("scene");
     // A spot light too: its direct light is added per band outside the solvers.
-    scene.spot_lights.push(manylight::scene::SpotLight {
+    scene.add_spot_light(manylight::scene::SpotLight {
         position: glam::Vec3::new(0.3, 1.8, 0.2),
         direction: glam::Vec3::new(-0.2, -1.0, -0.1).normalize(),
         intensity: manylight::math::Rgb::splat(3.0),

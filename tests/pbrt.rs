@@ -68,7 +68,7 @@ fn transforms_compose_like_hand_computed_matrices() {
         Vec3::new(-1.0, 2.0, 3.0),
         Vec3::new(1.0, 2.0, 5.0),
     ];
-    for (p, w) in s.positions.iter().zip(want) {
+    for (p, w) in s.positions().iter().zip(want) {
         assert!(close(*p, w), "{p} vs {w}");
     }
     // Transform (column-major, translation last) then ConcatTransform: T(5,6,7)·S(2).
@@ -80,9 +80,9 @@ fn transforms_compose_like_hand_computed_matrices() {
         ),
     );
     assert!(
-        close(s.positions[0], Vec3::new(7.0, 6.0, 7.0)),
+        close(s.positions()[0], Vec3::new(7.0, 6.0, 7.0)),
         "{}",
-        s.positions[0]
+        s.positions()[0]
     );
     // A named coordinate system comes back after Identity.
     let s = load(
@@ -93,9 +93,9 @@ fn transforms_compose_like_hand_computed_matrices() {
         ),
     );
     assert!(
-        close(s.positions[0], Vec3::new(1.0, 0.0, -3.0)),
+        close(s.positions()[0], Vec3::new(1.0, 0.0, -3.0)),
         "{}",
-        s.positions[0]
+        s.positions()[0]
     );
 }
 
@@ -108,9 +108,9 @@ fn attributes_restore_transform_and_material() {
              Material \"diffuse\" \"rgb reflectance\" [1 0 0]\n{TRI}AttributeEnd\n{TRI}"
         ),
     );
-    assert!(close(s.positions[0], Vec3::new(11.0, 0.0, 0.0)));
-    assert!(close(s.positions[3], Vec3::new(1.0, 0.0, 0.0)));
-    let kd = |t: usize| s.materials[s.shading[t].material as usize].kd;
+    assert!(close(s.positions()[0], Vec3::new(11.0, 0.0, 0.0)));
+    assert!(close(s.positions()[3], Vec3::new(1.0, 0.0, 0.0)));
+    let kd = |t: usize| s.materials()[s.shading()[t].material as usize].kd;
     assert_eq!(kd(0), Vec3::new(1.0, 0.0, 0.0));
     assert_eq!(kd(1), Vec3::splat(0.5), "pbrt's default material");
 }
@@ -121,13 +121,13 @@ fn reverse_orientation_decides_the_emitting_side() {
     let light = "AreaLightSource \"diffuse\" \"rgb L\" [1 1 1]\n\
                  Shape \"trianglemesh\" \"point3 P\" [0 0 0  0 0 1  1 0 1  1 0 0] \"integer indices\" [0 1 2 0 2 3]\n";
     let s = load("pbrt_front", &format!("{CAM}WorldBegin\n{light}"));
-    assert_eq!(s.emitters.len(), 2);
-    assert!(s.emitters.iter().all(|e| close(e.normal, Vec3::Y)));
+    assert_eq!(s.emitters().len(), 2);
+    assert!(s.emitters().iter().all(|e| close(e.normal, Vec3::Y)));
     let s = load(
         "pbrt_reverse",
         &format!("{CAM}WorldBegin\nReverseOrientation\n{light}"),
     );
-    assert!(s.emitters.iter().all(|e| close(e.normal, -Vec3::Y)));
+    assert!(s.emitters().iter().all(|e| close(e.normal, -Vec3::Y)));
     // Normals given: they decide, whatever the winding.
     let s = load(
         "pbrt_by_normals",
@@ -137,7 +137,7 @@ fn reverse_orientation_decides_the_emitting_side() {
              \"normal N\" [0 -1 0 0 -1 0 0 -1 0]\n"
         ),
     );
-    assert!(close(s.emitters[0].normal, -Vec3::Y));
+    assert!(close(s.emitters()[0].normal, -Vec3::Y));
 }
 
 #[test]
@@ -150,16 +150,16 @@ fn object_instances_are_flattened() {
              ObjectInstance \"tri\"\n"
         ),
     );
-    assert_eq!(s.indices.len(), 2);
+    assert_eq!(s.indices().len(), 2);
     assert!(
-        close(s.positions[0], Vec3::new(6.0, 1.0, 0.0)),
+        close(s.positions()[0], Vec3::new(6.0, 1.0, 0.0)),
         "{}",
-        s.positions[0]
+        s.positions()[0]
     );
     assert!(
-        close(s.positions[3], Vec3::new(1.0, 1.0, 0.0)),
+        close(s.positions()[3], Vec3::new(1.0, 1.0, 0.0)),
         "{}",
-        s.positions[3]
+        s.positions()[3]
     );
 }
 
@@ -216,9 +216,9 @@ fn plain_lookat_is_mirrored_as_pbrt_renders_it() {
              Translate 7 7 7\nCoordSysTransform \"world\"\nTranslate 2 0 0\n{TRI}"
         ),
     );
-    assert_eq!(s.positions, t.positions);
+    assert_eq!(s.positions(), t.positions());
     let c = &s.camera;
-    let centre = (s.positions[0] + s.positions[1] + s.positions[2]) / 3.0;
+    let centre = (s.positions()[0] + s.positions()[1] + s.positions()[2]) / 3.0;
     let to = (centre - c.position).normalize();
     let left = c.ray(0.5, 4.0).dir;
     let right = c.ray(7.5, 4.0).dir;
@@ -245,7 +245,7 @@ fn materials_map_onto_lambert_and_phong_with_warnings() {
              NamedMaterial \"hair\"\n{TRI}NamedMaterial \"mirror\"\n{TRI}NamedMaterial \"pane\"\n{TRI}"
         ),
     );
-    let m = |t: usize| &s.materials[s.shading[t].material as usize];
+    let m = |t: usize| &s.materials()[s.shading()[t].material as usize];
     // Aluminium's normal-incidence reflectance from its RGB eta and k.
     let f0 = |n: f32, k: f32| ((n - 1.0).powi(2) + k * k) / ((n + 1.0).powi(2) + k * k);
     assert!(
@@ -323,10 +323,10 @@ fn textures_load_scale_or_fall_back_with_a_warning() {
         ),
     )
     .expect("scene");
-    let m0 = &s.materials[s.shading[0].material as usize];
-    let tex = &s.textures[m0.kd_texture.expect("textured") as usize];
+    let m0 = &s.materials()[s.shading()[0].material as usize];
+    let tex = &s.textures()[m0.kd_texture.expect("textured") as usize];
     assert!(tex.texels.iter().all(|t| close(*t, Vec3::splat(0.5))));
-    let m1 = &s.materials[s.shading[1].material as usize];
+    let m1 = &s.materials()[s.shading()[1].material as usize];
     assert_eq!((m1.kd_texture, m1.kd), (None, Vec3::splat(0.5)));
     assert!(has_warning(&s, "scene.pbrt:8:") && has_warning(&s, "missing.tga"));
     // With --strict it is an error naming the statement and the file.
@@ -376,14 +376,14 @@ fn lights_take_scale_power_and_blackbody() {
              LightSource \"infinite\" \"rgb L\" [0.5 0.5 0.5]\n"
         ),
     );
-    let p = &s.point_lights[0];
+    let p = &s.point_lights()[0];
     assert!(close(p.position, Vec3::new(1.0, 2.0, 3.0)));
     let y = manylight::math::luminance(p.intensity);
     assert!(
         (y - 100.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-3,
         "{y}"
     );
-    let sp = &s.spot_lights[0];
+    let sp = &s.spot_lights()[0];
     assert!(close(sp.position, Vec3::new(0.0, 5.0, 0.0)) && close(sp.direction, -Vec3::Y));
     assert!((sp.cos_outer - 40f32.to_radians().cos()).abs() < 1e-6);
     assert!((sp.cos_inner - 30f32.to_radians().cos()).abs() < 1e-6);
@@ -391,7 +391,7 @@ fn lights_take_scale_power_and_blackbody() {
     let d = &s.directional[0];
     assert!(close(d.direction, -Vec3::Y), "travels from `from` to `to`");
     assert!((manylight::math::luminance(d.irradiance) - 1.0).abs() < 0.02);
-    assert!(s.environment.is_some());
+    assert!(s.environment().is_some());
 }
 
 #[test]
@@ -405,7 +405,7 @@ fn spheres_disks_and_bilinear_patches_become_triangles() {
         ),
     );
     let (mut sphere, mut disk, mut patch) = (0, 0, 0);
-    for t in 0..s.indices.len() as u32 {
+    for t in 0..s.indices().len() as u32 {
         let [a, b, c] = s.triangle(t);
         match a.z {
             z if z >= 8.9 => patch += 1,
@@ -421,7 +421,7 @@ fn spheres_disks_and_bilinear_patches_become_triangles() {
                 if n.length() > 1e-6 {
                     assert!(n.dot(a + b + c) > 0.0, "triangle {t} faces inward");
                 }
-                let ns = s.shading[t as usize].normals.expect("sphere normals");
+                let ns = s.shading()[t as usize].normals.expect("sphere normals");
                 for (p, n) in [a, b, c].iter().zip(ns) {
                     assert!(
                         (n.length() - 1.0).abs() < 1e-4 && close(n, *p / 2.0),
@@ -488,18 +488,18 @@ fn ply_meshes_of_every_encoding_load_with_quads_split() {
         text += &format!("AttributeBegin\nTranslate 0 0 {k}\nShape \"plymesh\" \"string filename\" \"q{k}.ply\"\nAttributeEnd\n");
     }
     let s = load_in(&dir, &text).expect("scene");
-    assert_eq!(s.indices.len(), 6);
+    assert_eq!(s.indices().len(), 6);
     for k in 0..3 {
         let t = 2 * k;
         let [a, b, c] = s.triangle(t as u32);
         assert!(close(a, Vec3::new(0.0, 0.0, k as f32)) && close(b, Vec3::new(1.0, 0.0, k as f32)));
         assert!(close(c, Vec3::new(1.0, 1.0, k as f32)));
-        let sh = &s.shading[t];
+        let sh = &s.shading()[t];
         assert_eq!(sh.uvs[2], glam::Vec2::new(1.0, 1.0));
         assert!(sh.normals.is_some_and(|n| close(n[0], Vec3::Z)));
     }
     assert!(s
-        .mesh_files
+        .mesh_files()
         .iter()
         .all(|(p, _)| p.extension().is_some_and(|e| e == "ply")));
     assert_eq!(
@@ -750,10 +750,10 @@ fn named_materials_resolve_after_the_whole_scene_is_read() {
     let make =
         "MakeNamedMaterial \"red\" \"string type\" \"diffuse\" \"rgb reflectance\" [0.8 0.1 0.1]\n";
     let kd_of = |s: &Scene| {
-        assert_eq!(s.indices.len(), 2, "triangles");
-        s.shading
+        assert_eq!(s.indices().len(), 2, "triangles");
+        s.shading()
             .iter()
-            .map(|t| s.materials[t.material as usize].kd)
+            .map(|t| s.materials()[t.material as usize].kd)
             .collect::<Vec<_>>()
     };
     let before = load_in(
@@ -778,7 +778,7 @@ fn named_materials_resolve_after_the_whole_scene_is_read() {
         &dir,
         &format!("{CAM}WorldBegin\nNamedMaterial \"red\"\n{TRI}{interface}"),
     );
-    assert_eq!(s.expect("interface").indices.len(), 0);
+    assert_eq!(s.expect("interface").indices().len(), 0);
     let e = load_err(
         &dir,
         &format!("{CAM}WorldBegin\nNamedMaterial \"nope\"\n{TRI}"),
@@ -807,7 +807,7 @@ fn byte_order_marks_are_skipped() {
     )
     .expect("scene");
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
-    assert_eq!(s.indices.len(), 1);
+    assert_eq!(s.indices().len(), 1);
     assert!(close(s.camera.position, Vec3::new(0.0, 0.0, 10.0)));
 }
 
@@ -906,8 +906,8 @@ fn includes_are_relative_to_the_including_file() {
         &format!("{CAM}WorldBegin\nInclude \"parts/geometry.pbrt\"\n"),
     )
     .expect("scene");
-    assert_eq!(s.indices.len(), 1);
-    assert!(s.inputs.iter().any(|p| p.ends_with("parts/more.pbrt")));
+    assert_eq!(s.indices().len(), 1);
+    assert!(s.inputs().iter().any(|p| p.ends_with("parts/more.pbrt")));
 }
 
 #[test]
@@ -916,7 +916,7 @@ fn bundled_pbrt_cornell_box_matches_its_obj_twin() {
     let p = Scene::load(&repo().join("scenes/cornell_pbrt/scene.pbrt"), &ov).expect("pbrt");
     let o = Scene::load(&repo().join("scenes/cornell_bitterli/scene.toml"), &ov).expect("obj");
     assert!((p.area_power() - o.area_power()).abs().max_element() < 1e-4);
-    assert!(p.emitters.iter().all(|e| close(e.normal, -Vec3::Y)));
+    assert!(p.emitters().iter().all(|e| close(e.normal, -Vec3::Y)));
     let (pc, oc) = (&p.camera, &o.camera);
     assert!(close(pc.position, oc.position) && (pc.fov_y - oc.fov_y).abs() < 1e-5);
     // Same view: the red wall (x = −1) is to the left in both.
@@ -941,7 +941,7 @@ fn infinite_light_image_is_resampled_from_the_equal_area_square() {
         &format!("{CAM}WorldBegin\nLightSource \"infinite\" \"string filename\" \"sky.exr\" \"float scale\" 3\n"),
     )
     .expect("scene");
-    let env = s.environment.as_ref().expect("environment");
+    let env = s.environment().expect("environment");
     assert_eq!((env.width, env.height), (16, 8));
     assert_eq!(
         env.eval(Vec3::Y),
@@ -1016,12 +1016,12 @@ fn two_sided_area_lights_emit_from_both_faces() {
         ("5 0 0", "0 0 1"),
         " \"float power\" 10",
     );
-    let l = s.materials.iter().map(|m| m.ke.x).fold(0.0, f32::max);
+    let l = s.materials().iter().map(|m| m.ke.x).fold(0.0, f32::max);
     assert!(
         (l - 10.0 / (2.0 * std::f32::consts::PI)).abs() < 1e-4,
         "{l}"
     );
-    assert!((s.emitters.iter().map(|e| e.power().x).sum::<f32>() - 10.0).abs() < 1e-3);
+    assert!((s.emitters().iter().map(|e| e.power().x).sum::<f32>() - 10.0).abs() < 1e-3);
     // Side view: the ceiling fills the upper half of the image, the floor the lower half.
     let halves = |two: bool| {
         let mut s = scene("pbrt_two_sided_side", two, ("2.9 0 0", "0 0 1"), "");
@@ -1237,8 +1237,8 @@ fn texel_bounds_hold_after_invert_and_scale() {
         ),
     )
     .expect("invert clamps");
-    let kd = inverted.materials[inverted.shading[0].material as usize].kd_texture;
-    let t = &inverted.textures[kd.expect("textured") as usize];
+    let kd = inverted.materials()[inverted.shading()[0].material as usize].kd_texture;
+    let t = &inverted.textures()[kd.expect("textured") as usize];
     assert!(
         t.texels.iter().all(|c| *c == Vec3::ZERO),
         "{:?}",

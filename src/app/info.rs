@@ -11,22 +11,22 @@ pub fn run(path: &Path, strict: bool, lenient: bool) -> Result<()> {
         ..Overrides::default()
     };
     let scene = Scene::load(path, &ov)?;
-    let b = scene.bounds;
+    let b = scene.bounds();
     outln!("scene: {}", path.display());
-    outln!("triangles: {}", scene.indices.len());
+    outln!("triangles: {}", scene.indices().len());
     outln!("warnings: {}", scene.warnings.len());
-    outln!("vertices: {}", scene.positions.len());
-    outln!("materials: {}", scene.materials.len());
-    outln!("textures: {}", scene.textures.len());
+    outln!("vertices: {}", scene.positions().len());
+    outln!("materials: {}", scene.materials().len());
+    outln!("textures: {}", scene.textures().len());
     outln!(
         "area emitters: {} triangles, power {:?} W",
-        scene.emitters.len(),
+        scene.emitters().len(),
         scene.area_power().to_array()
     );
-    outln!("point lights: {}", scene.point_lights.len());
-    outln!("spot lights: {}", scene.spot_lights.len());
+    outln!("point lights: {}", scene.point_lights().len());
+    outln!("spot lights: {}", scene.spot_lights().len());
     outln!("directional lights: {}", scene.directional.len());
-    match &scene.environment {
+    match &scene.environment() {
         Some(e) => outln!(
             "environment: {}x{} map, ∫L dω = {:?} W/m², {} directional VPLs",
             e.width,
@@ -51,9 +51,9 @@ pub fn run(path: &Path, strict: bool, lenient: bool) -> Result<()> {
         c.position.to_array(),
         c.target.to_array()
     );
-    if let Some(m) = &scene.motion {
+    if let Some(m) = &scene.motion() {
         let ts = m.time_steps();
-        let moving = (0..scene.positions.len() as u32)
+        let moving = (0..scene.positions().len() as u32)
             .filter(|&i| !ts.is_static(i))
             .count();
         outln!(

@@ -15,11 +15,11 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     let ov = a.scene_overrides.overrides();
     let scene = Scene::load(&a.scene, &ov)?;
     let mut files = Outputs::new();
-    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.inputs(scene.inputs().iter().map(PathBuf::as_path))?;
     files.declare(&a.out, Kind::Prep)?;
     // The VPLs, their encoding and its copy in the preparation, and the trees likewise.
     let n = inputs::vpl_target(&scene);
-    let mut e = scene.memory.clone();
+    let mut e = scene.memory().clone();
     e.add("VPLs", memory::bytes::<OrientedVpl>(n));
     e.add(
         "VPL file",

@@ -194,7 +194,7 @@ impl<'a> RenderJob<'a> {
             Target::Estimate(_) => None,
         };
         let mut files = Outputs::new();
-        files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+        files.inputs(scene.inputs().iter().map(PathBuf::as_path))?;
         files.inputs(a.load_vpls.iter().chain(&a.load_prep).map(PathBuf::as_path))?;
         match &target {
             Target::Image(out) => {
@@ -216,7 +216,7 @@ impl<'a> RenderJob<'a> {
             Target::Estimate(_) => {}
         }
         let paths: Vec<&std::path::Path> = scene
-            .inputs
+            .inputs()
             .iter()
             .chain(&a.load_vpls)
             .chain(&a.load_prep)

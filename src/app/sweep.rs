@@ -89,7 +89,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let spp = scene.spp;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let mut files = Outputs::new();
-    files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+    files.inputs(scene.inputs().iter().map(PathBuf::as_path))?;
     files.inputs(a.reference.iter().chain(&a.load_vpls).map(PathBuf::as_path))?;
     let (csv, png) = (a.out.join("results.csv"), a.out.join("error_vs_time.png"));
     files.declare(&csv, Kind::Csv)?;

@@ -47,14 +47,14 @@ pub fn scene_hash(scene: &Scene) -> u64 {
         .bytes(&text)
         .str(&format!("{:?}", scene.camera))
         .str(&format!("{:?}", scene.vpl))
-        .bytes(&(scene.positions.len() as u64).to_le_bytes())
-        .bytes(&(scene.indices.len() as u64).to_le_bytes());
-    for p in &scene.positions {
+        .bytes(&(scene.positions().len() as u64).to_le_bytes())
+        .bytes(&(scene.indices().len() as u64).to_le_bytes());
+    for p in scene.positions() {
         for c in p.to_array() {
             h = h.bytes(&c.to_le_bytes());
         }
     }
-    for t in &scene.indices {
+    for t in scene.indices() {
         for i in t {
             h = h.bytes(&i.to_le_bytes());
         }
@@ -205,7 +205,7 @@ pub fn stage(
 ) -> Result<()> {
     let vpls = io::encode(set);
     let tree_bytes = trees.map(encode_trees).unwrap_or_default();
-    let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
+    let paths: Vec<&Path> = scene.inputs().iter().map(PathBuf::as_path).collect();
     let inputs =
         crate::util::provenance::inputs_json(&crate::util::provenance::hash_inputs(&paths)?);
     let mut bytes = Vec::with_capacity(48 + vpls.len() + tree_bytes.len());
@@ -299,7 +299,7 @@ pub fn load(path: &Path, scene: &Scene) -> Result<(LightSet, Option<LightTrees>)
         .ok()
         .and_then(crate::util::provenance::parse_inputs_json)
         .ok_or_else(truncated)?;
-    let paths: Vec<&Path> = scene.inputs.iter().map(PathBuf::as_path).collect();
+    let paths: Vec<&Path> = scene.inputs().iter().map(PathBuf::as_path).collect();
     let now = crate::util::provenance::hash_inputs(&paths)?;
     let now: Vec<(String, String)> = now
         .iter()

@@ -108,7 +108,7 @@ pub fn section(scenes: &[BenchScene], opts: &Options) -> String {
             t.row(&[
                 s.name.into(),
                 format!("{}×{}", g.width, g.height),
-                format!("{}", scene.indices.len()),
+                format!("{}", scene.indices().len()),
                 kind.name().into(),
                 format!("{build:.3}"),
                 format!("{}{}", rays.len(), if same { "" } else { " (≠ solver's)" }),

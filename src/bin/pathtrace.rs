@@ -80,7 +80,7 @@ fn main() -> ExitCode {
         }
         let scene = Scene::load(&a.scene, &ov)?;
         let pixels = scene.camera.width as u64 * scene.camera.height as u64;
-        let mut e = scene.memory.clone();
+        let mut e = scene.memory().clone();
         e.add("images", manylight::util::memory::images_bytes(pixels));
         manylight::util::memory::check_for(&e, "this path trace", &a.scene)?;
         if scene.medium.is_some() {
@@ -91,7 +91,7 @@ fn main() -> ExitCode {
             ));
         }
         let mut files = manylight::output::Outputs::new();
-        files.inputs(scene.inputs.iter().map(PathBuf::as_path))?;
+        files.inputs(scene.inputs().iter().map(PathBuf::as_path))?;
         files.declare(&a.out, manylight::output::Kind::Exr)?;
         let png = a.png.as_ref().map(|p| {
             p.clone().unwrap_or_else(|| {

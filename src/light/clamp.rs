@@ -118,7 +118,7 @@ pub fn report(
         .iter()
         .map(|l| l.position)
         .chain(set.oriented.iter().map(|l| l.position))
-        .chain(scene.spot_lights.iter().map(|l| l.position))
+        .chain(scene.spot_lights().iter().map(|l| l.position))
         .collect();
     let mut grid = Grid {
         cell: reach,
@@ -177,8 +177,10 @@ pub fn report(
                             let l = &set.oriented[i - omni];
                             (luminance(free.oriented(l)), luminance(clamped.oriented(l)))
                         } else {
-                            let l =
-                                super::spot::towards(&scene.spot_lights[i - oriented], g.position);
+                            let l = super::spot::towards(
+                                &scene.spot_lights()[i - oriented],
+                                g.position,
+                            );
                             (luminance(free.omni(&l)), luminance(clamped.omni(&l)))
                         };
                         if lc >= lf {

@@ -166,7 +166,7 @@ fn generate_with(
     let cfg = scene.vpl;
     let mut set = LightSet {
         omni: scene
-            .point_lights
+            .point_lights()
             .iter()
             .map(|l| OmniVpl {
                 position: l.position,
@@ -183,22 +183,22 @@ fn generate_with(
             .collect(),
         ..Default::default()
     };
-    if let Some(env) = &scene.environment {
+    if let Some(env) = &scene.environment() {
         set.directional.extend(environment_vpls(env, cfg.seed));
     }
     let exact = set.omni.len() + set.directional.len();
     let exact_omni = set.omni.len();
 
     // Path sources and their selection weights (luminance of power).
-    let radius = 0.5 * scene.bounds.diagonal().length();
+    let radius = 0.5 * scene.bounds().diagonal().length();
     let mut sources = Vec::new();
     let mut weights = Vec::new();
-    for (i, e) in scene.emitters.iter().enumerate() {
+    for (i, e) in scene.emitters().iter().enumerate() {
         sources.push(Source::Area(i as u32));
         weights.push(f64::from(luminance(e.power())));
     }
     if cfg.max_bounces >= 1 {
-        for (i, l) in scene.point_lights.iter().enumerate() {
+        for (i, l) in scene.point_lights().iter().enumerate() {
             sources.push(Source::Point(i as u32));
             weights.push(f64::from(luminance(l.intensity)) * 4.0 * std::f64::consts::PI);
         }
@@ -212,11 +212,11 @@ fn generate_with(
         }
     }
     if cfg.max_bounces >= 1 {
-        for (i, l) in scene.spot_lights.iter().enumerate() {
+        for (i, l) in scene.spot_lights().iter().enumerate() {
             sources.push(Source::Spot(i as u32));
             weights.push(f64::from(luminance(l.power())));
         }
-        if let Some(env) = &scene.environment {
+        if let Some(env) = &scene.environment() {
             sources.push(Source::Environment);
             weights.push(
                 f64::from(luminance(env.integral()))
@@ -376,7 +376,7 @@ impl PathTracer<'_> {
         // Start of the path: origin, direction and flux Φ (W) it carries.
         let (mut ray, mut flux) = match self.sources[k] {
             Source::Area(e) => {
-                let em = &scene.emitters[e as usize];
+                let em = &scene.emitters()[e as usize];
                 let [p0, p1, p2] = scene.triangle(em.triangle);
                 let (b1, b2) = uniform_triangle(rng.next2());
                 // Textured emitters: a sub-triangle in proportion to its power, then a
@@ -384,7 +384,7 @@ impl PathTracer<'_> {
                 let (b1, b2, area_over_pdf) = match em.table {
                     None => (b1, b2, em.area),
                     Some(t) => {
-                        let table = &scene.emitter_tables[t as usize];
+                        let table = &scene.emitter_tables()[t as usize];
                         let Some((cell, pmf)) = table.dist.sample(rng.next_f32()) else {
                             return out;
                         };
@@ -420,7 +420,7 @@ impl PathTracer<'_> {
                 (offset_ray(y, normal, dir, eps), intensity * PI)
             }
             Source::Point(l) => {
-                let pl = &scene.point_lights[l as usize];
+                let pl = &scene.point_lights()[l as usize];
                 let dir = uniform_sphere(rng.next2());
                 let ray = Ray {
                     origin: pl.position,
@@ -435,7 +435,7 @@ impl PathTracer<'_> {
                 let dl = &scene.directional[l as usize];
                 let frame = Basis::from_normal(dl.direction);
                 let d = crate::math::concentric_disk(rng.next2()) * self.radius;
-                let origin = scene.bounds.center() - dl.direction * (2.0 * self.radius)
+                let origin = scene.bounds().center() - dl.direction * (2.0 * self.radius)
                     + frame.s * d.x
                     + frame.t * d.y;
                 let ray = Ray {
@@ -452,7 +452,7 @@ impl PathTracer<'_> {
             }
             Source::Spot(l) => {
                 // A direction uniform in the outer cone (pdf 1 / 2π(1 − cos_outer)).
-                let sl = &scene.spot_lights[l as usize];
+                let sl = &scene.spot_lights()[l as usize];
                 let [u0, u1] = rng.next2();
                 let cos = 1.0 - u0 * (1.0 - sl.cos_outer);
                 let sin = (1.0 - cos * cos).max(0.0).sqrt();
@@ -470,7 +470,7 @@ impl PathTracer<'_> {
                 (ray, sl.intensity * (sl.falloff(cos) / (pdf * p_sel)))
             }
             Source::Environment => {
-                let Some(env) = &scene.environment else {
+                let Some(env) = &scene.environment() else {
                     return out;
                 };
                 let Some((w, l, pdf)) = env.sample(rng.next2(), rng.next2()) else {
@@ -479,8 +479,10 @@ impl PathTracer<'_> {
                 let dir = -w;
                 let frame = Basis::from_normal(dir);
                 let d = crate::math::concentric_disk(rng.next2()) * self.radius;
-                let origin =
-                    scene.bounds.center() + w * (2.0 * self.radius) + frame.s * d.x + frame.t * d.y;
+                let origin = scene.bounds().center()
+                    + w * (2.0 * self.radius)
+                    + frame.s * d.x
+                    + frame.t * d.y;
                 let ray = Ray {
                     origin,
                     tnear: 0.0,

@@ -208,45 +208,50 @@ pub struct Overrides {
     pub lenient: bool,
 }
 
-/// The whole scene, immutable after loading and shared by all workers.
+/// The whole scene, shared by all workers. What is derived at assembly
+/// ([`Scene::assemble`]) or must stay consistent with it — the geometry, materials,
+/// textures, area emitters, point and spot lights, environment, bounds, motion, input
+/// files and memory estimate — is private and read through methods of the same names;
+/// the render's settings (camera, VPL settings, spp, medium, method, directional
+/// sources) are public fields a command may override.
 #[derive(Clone)]
 pub struct Scene {
     pub path: PathBuf,
     pub camera: Camera,
-    pub positions: Vec<Vec3>,
-    pub indices: Vec<[u32; 3]>,
-    pub shading: Vec<TriShading>,
-    pub materials: Vec<Material>,
-    pub textures: Vec<Texture>,
-    pub emitters: Vec<AreaEmitter>,
+    positions: Vec<Vec3>,
+    indices: Vec<[u32; 3]>,
+    shading: Vec<TriShading>,
+    materials: Vec<Material>,
+    textures: Vec<Texture>,
+    emitters: Vec<AreaEmitter>,
     /// Sampling tables of textured emitters.
-    pub emitter_tables: Vec<EmitterTable>,
+    emitter_tables: Vec<EmitterTable>,
     /// `emitter_of[tri]` is the index into `emitters`, or `u32::MAX`.
-    pub emitter_of: Vec<u32>,
-    pub point_lights: Vec<PointLight>,
+    emitter_of: Vec<u32>,
+    point_lights: Vec<PointLight>,
     /// Spot lights: direct light exact per gather point ([`crate::light::spot`]), indirect
     /// light through VPLs from their light paths.
-    pub spot_lights: Vec<SpotLight>,
+    spot_lights: Vec<SpotLight>,
     pub directional: Vec<DirectionalSource>,
     /// Radiance from infinitely far away ([`Environment`]), seen by escaping camera rays
     /// and converted to directional VPLs.
-    pub environment: Option<Environment>,
+    environment: Option<Environment>,
     pub vpl: VplSettings,
     /// Bounds of all geometry (at every time step when the scene moves) and point lights.
-    pub bounds: Aabb,
+    bounds: Aabb,
     /// The homogeneous participating medium, if the scene has one ([`medium`]).
     pub medium: Option<Medium>,
     /// Motion blur: the shutter and the time-stepped geometry; `None` for a static scene
     /// (no `[camera] shutter`, or nothing moves), which has no time dimension at all.
-    pub motion: Option<SceneMotion>,
+    motion: Option<SceneMotion>,
     /// Every file the scene was read from: the scene file, meshes, MTL libraries, textures
     /// and environment maps (outputs must never be one of them).
-    pub inputs: Vec<PathBuf>,
+    inputs: Vec<PathBuf>,
     /// Each mesh file with the index of its first vertex in `positions`.
-    pub mesh_files: Vec<(PathBuf, usize)>,
+    mesh_files: Vec<(PathBuf, usize)>,
     /// What the scene holds in memory (textures, environment map, geometry and its
     /// acceleration structure), the start of every command's [`crate::util::memory::Estimate`].
-    pub memory: crate::util::memory::Estimate,
+    memory: crate::util::memory::Estimate,
     /// Camera samples per pixel: `--spp`, else `[render] spp`, else 1.
     pub spp: usize,
     /// `[render] method` with its line, when the file names one (the command resolves
@@ -255,6 +260,92 @@ pub struct Scene {
     /// What the loader could not represent exactly, each with its file and line (the pbrt
     /// importer's approximations and ignored statements); [`Scene::load`] prints them.
     pub warnings: Vec<String>,
+}
+
+/// Read access to the fields [`Scene`] keeps consistent.
+impl Scene {
+    /// Vertex positions (at shutter open when the scene moves).
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+    /// Triangles as indices into [`Scene::positions`].
+    pub fn indices(&self) -> &[[u32; 3]] {
+        &self.indices
+    }
+    /// Per triangle: material, normals and texture coordinates.
+    pub fn shading(&self) -> &[TriShading] {
+        &self.shading
+    }
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+    pub fn textures(&self) -> &[Texture] {
+        &self.textures
+    }
+    /// The emissive triangles of non-zero area.
+    pub fn emitters(&self) -> &[AreaEmitter] {
+        &self.emitters
+    }
+    /// Sampling tables of textured emitters ([`AreaEmitter::table`]).
+    pub fn emitter_tables(&self) -> &[EmitterTable] {
+        &self.emitter_tables
+    }
+    /// `emitter_of()[tri]` is the index into [`Scene::emitters`], or `u32::MAX`.
+    pub fn emitter_of(&self) -> &[u32] {
+        &self.emitter_of
+    }
+    pub fn point_lights(&self) -> &[PointLight] {
+        &self.point_lights
+    }
+    /// Spot lights: direct light exact per gather point ([`crate::light::spot`]), indirect
+    /// light through VPLs from their light paths.
+    pub fn spot_lights(&self) -> &[SpotLight] {
+        &self.spot_lights
+    }
+    /// Radiance from infinitely far away, seen by escaping camera rays and converted to
+    /// directional VPLs.
+    pub fn environment(&self) -> Option<&Environment> {
+        self.environment.as_ref()
+    }
+    /// Bounds of all geometry (at every time step when the scene moves) and point lights.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+    /// The shutter and the time-stepped geometry; `None` for a static scene.
+    pub fn motion(&self) -> Option<&SceneMotion> {
+        self.motion.as_ref()
+    }
+    /// Every file the scene was read from (outputs must never be one of them).
+    pub fn inputs(&self) -> &[PathBuf] {
+        &self.inputs
+    }
+    /// Each mesh file with the index of its first vertex in [`Scene::positions`].
+    pub fn mesh_files(&self) -> &[(PathBuf, usize)] {
+        &self.mesh_files
+    }
+    /// What the scene holds in memory, the start of every command's
+    /// [`crate::util::memory::Estimate`].
+    pub fn memory(&self) -> &crate::util::memory::Estimate {
+        &self.memory
+    }
+
+    /// Adds a spot light, growing the bounds as [`Scene::assemble`] does.
+    pub fn add_spot_light(&mut self, spot: SpotLight) {
+        self.bounds.grow(spot.position);
+        self.spot_lights.push(spot);
+    }
+
+    /// The scene frozen at time step `step` of its motion (every vertex where it is then,
+    /// no shutter); `None` for a static scene or a step out of range.
+    pub fn frozen_at(&self, step: usize) -> Option<Scene> {
+        let m = self.motion.as_ref()?;
+        let n = self.positions.len();
+        let positions = m.positions.get(step * n..(step + 1) * n)?.to_vec();
+        let mut s = self.clone();
+        s.motion = None;
+        s.positions = positions;
+        Some(s)
+    }
 }
 
 /// The largest `spp`, from the command line or the scene file.
@@ -498,5 +589,52 @@ impl Scene {
     /// Total emitted power (W, RGB) of the area emitters.
     pub fn area_power(&self) -> Rgb {
         self.emitters.iter().map(|e| e.power()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::inputs::build_backend;
+    use crate::visibility::BackendKind;
+
+    /// A vertex a visibility backend refuses is reported against its own mesh file (with
+    /// its index in that file) and the scene file that loaded it. The loaders refuse such
+    /// coordinates already, so the vertex is changed after loading.
+    #[test]
+    fn backend_refusal_names_the_mesh_file_and_the_scene_file() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut kinds = vec![BackendKind::Bvh, BackendKind::Exhaustive];
+        if crate::visibility::embree_available() {
+            kinds.push(BackendKind::Embree);
+        }
+        for (scene, file) in [
+            ("cornell_mcguire/scene.toml", "CornellBox-Original.obj"),
+            ("cornell_pbrt/scene.pbrt", "tall_box.ply"),
+        ] {
+            let path = root.join(scene);
+            let good = Scene::load(&path, &Overrides::default()).expect("load");
+            let (_, first) = good
+                .mesh_files()
+                .iter()
+                .find(|(p, _)| p.ends_with(file))
+                .cloned()
+                .expect("mesh file");
+            for &kind in &kinds {
+                let mut bad = good.clone();
+                bad.positions[first + 5] = Vec3::new(0.0, 3e19, 0.0);
+                let err = build_backend(&bad, kind)
+                    .err()
+                    .expect("refused")
+                    .to_string();
+                assert!(err.contains(file), "{kind:?}: {err}");
+                assert!(
+                    err.contains(scene.rsplit('/').next().unwrap_or(scene)),
+                    "{err}"
+                );
+                assert!(err.contains("vertex 6 of this file"), "{kind:?}: {err}");
+            }
+            assert!(build_backend(&good, BackendKind::Bvh).is_ok());
+        }
     }
 }

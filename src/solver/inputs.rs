@@ -228,7 +228,7 @@ pub fn build_backend(scene: &Scene, kind: BackendKind) -> Result<Box<dyn Visibil
 /// The VPLs a scene's generation aims at: `[vpl] count` plus the environment's
 /// directional VPLs.
 pub fn vpl_target(scene: &Scene) -> u64 {
-    scene.vpl.count as u64 + scene.environment.as_ref().map_or(0, |e| e.vpl_count as u64)
+    scene.vpl.count as u64 + scene.environment().map_or(0, |e| e.vpl_count as u64)
 }
 
 /// Estimates a render of `pixels × spp` gather points and `vpls` lights with `method`.
@@ -277,7 +277,7 @@ pub fn memory_estimate(scene: &Scene, how: &Prepare) -> memory::Estimate {
     let spp = how.spp as u64 * per_sample;
     let estimate = |s: Option<&dyn Settings>| {
         scene
-            .memory
+            .memory()
             .clone()
             .with(render_estimate(pixels, spp, vpls, s))
     };

@@ -70,7 +70,7 @@ pub fn run(frame: &Frame<'_>, settings: &dyn Settings) -> Solved {
     let points = gather.pixel_start[rows.end * w] - gather.pixel_start[rows.start * w];
     let (spot_rays, spot_cut) =
         super::cut::spot::add_direct(scene, gather, frame.vis, &mut film, rows, frame.spot);
-    if !scene.spot_lights.is_empty() {
+    if !scene.spot_lights().is_empty() {
         stats.shadow_rays += spot_rays;
         stats
             .extra

@@ -117,7 +117,7 @@ pub fn add_direct(
     rows: std::ops::Range<usize>,
     mode: SpotMode,
 ) -> (u64, u64) {
-    if scene.spot_lights.is_empty() {
+    if scene.spot_lights().is_empty() {
         return (0, 0);
     }
     let eps = scene.ray_epsilon();
@@ -126,7 +126,7 @@ pub fn add_direct(
     let tree = match mode {
         SpotMode::Exact => None,
         SpotMode::Cut { error, max_cut } => Some((
-            SpotTree::build(&scene.spot_lights, scene.diagonal(), scene.vpl.seed),
+            SpotTree::build(scene.spot_lights(), scene.diagonal(), scene.vpl.seed),
             error,
             max_cut.max(1),
         )),
@@ -143,9 +143,9 @@ pub fn add_direct(
                 })
                 .collect();
             let (per_point, rays, cut) = match &tree {
-                None => exact_row(&scene.spot_lights, &ctxs, vis),
+                None => exact_row(scene.spot_lights(), &ctxs, vis),
                 Some((t, error, max_cut)) => {
-                    cut_row(&scene.spot_lights, t, &ctxs, vis, *error, *max_cut)
+                    cut_row(scene.spot_lights(), t, &ctxs, vis, *error, *max_cut)
                 }
             };
             let mut sums = vec![DVec3::ZERO; w];
