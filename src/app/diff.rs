@@ -1,4 +1,8 @@
-//! `manylight diff`.
+//! `manylight diff IMAGE REFERENCE`: the error metrics of one EXR against another
+//! ([`crate::film::metrics`]; a reference `k ≥ 2` times the image's size is box-filtered
+//! down) as text or JSON, optionally with the false-colour error picture and a side-by-side
+//! PNG written as one commit; `--exact` asks for bit identity instead. NaN or infinite
+//! pixels, sizes that do not match and bad flag values are refused before any output.
 
 use super::check_images;
 use crate::film::{self, metrics};

@@ -1,4 +1,6 @@
-//! `manylight info`.
+//! `manylight info SCENE`: loads a scene as `render` would (the same checks and
+//! warnings, `--strict`/`--lenient` for pbrt files) and prints what it holds, one
+//! `name: value` line each; it writes no file.
 
 use crate::scene::{Overrides, Scene};
 use crate::util::error::Result;

@@ -1,4 +1,7 @@
-//! `manylight merge`.
+//! `manylight merge PARTS… --out OUT.exr`: the partial EXRs of `render --part` assembled
+//! into the whole image ([`crate::batch::part::merge`], which refuses parts that do not
+//! belong together), after a memory check of the merged image; the EXR (and `--png`) are
+//! written as one commit.
 
 use super::file_name;
 use crate::film;

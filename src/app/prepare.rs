@@ -1,4 +1,7 @@
-//! `manylight prepare`.
+//! `manylight prepare SCENE --out PREP`: the VPLs of a scene generated once (and with
+//! `--light-tree` their light trees) and written as a preparation
+//! ([`crate::batch::prep`]) for `render --load-prep`, after the memory check of what it
+//! will hold.
 
 use super::backend_kind;
 use crate::cli::PrepareArgs;

@@ -1,4 +1,8 @@
-//! `manylight sweep`.
+//! `manylight sweep SCENE --methods … --out DIR`: the command-line side of
+//! [`crate::sweep`]. Validates the methods, `--values`, `--repeat` and a given
+//! `--reference` (its size and finite pixels) before anything renders, declares every
+//! output (`results.csv`, `error_vs_time.png`, the reference, `--images`), runs the sweep
+//! and commits them together.
 
 use super::{backend_kind, progress_bar};
 use crate::cli::SweepArgs;

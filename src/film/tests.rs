@@ -1,3 +1,7 @@
+//! Unit tests of [`super`]: EXR round trips bit for bit with metadata, placed windows and
+//! extra channels; bad files named; failed writes leave the old file; non-finite pixels are
+//! never written; PNG and sRGB encoding; ꟻLIP and HDR-ꟻLIP against values worked by hand.
+
 use super::openexr::{text_to_string, REC709};
 use super::*;
 use exr::prelude::traits::*;

@@ -1,3 +1,7 @@
+//! Unit tests of [`super::Outputs`]: outputs that are inputs or each other are refused,
+//! names must say the format, only regular files are replaced, a failed stage leaves
+//! every previous output and nothing else, a commit replaces all outputs at once.
+
 use super::*;
 
 fn scratch(name: &str) -> PathBuf {

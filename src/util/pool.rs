@@ -1,4 +1,6 @@
-//! The rayon worker pool.
+//! The global rayon worker pool, built once per process (`--threads`) before any
+//! parallel work. Images do not depend on its size: random streams are keyed by seed,
+//! pixel and index, never by the thread ([`crate::math::key`]).
 
 use crate::util::limits::MAX_THREADS;
 

@@ -1,3 +1,7 @@
+//! Unit tests of [`super`]: every metric against images worked by hand (identical, a
+//! uniform 1% scale, a 2×2 case, black references, non-finite pixels), partial edge
+//! blocks, box downsampling of a larger reference and the false-colour error picture.
+
 use super::*;
 
 fn film(w: usize, h: usize, px: &[[f32; 3]]) -> Film {

@@ -1,4 +1,6 @@
-//! The flag shared by the matrix methods (MRCS and LightSlice).
+//! What the matrix methods (MRCS and LightSlice) share on the command line: the column
+//! budget `--columns` ([`MatrixArgs`]), the bound every count flag of theirs is held to
+//! ([`check_dim`]) and their sweep knob ([`COLUMNS_KNOB`]).
 
 use crate::solver::{Apply, Flags, Knob};
 

@@ -1,3 +1,7 @@
+//! Unit tests of the sample layout ([`super::compatible`], the blocks): creases, depth
+//! steps (a thin one between parallel planes included), other glossy lobes and distance
+//! break compatibility; a block's children tile it.
+
 use super::*;
 use crate::math::Rgb;
 use crate::scene::Bsdf;
