@@ -37,32 +37,21 @@
 //!
 //! The brightness conditions of rules 1 and 4 are ours (a deviation): a wrongly inferred
 //! visibility costs the node's whole contribution, so only nodes whose contribution fits
-//! the per-node error budget may go without a ray. Without it, the sun through the breakfast room's blinds — one
-//! directional light whose shadow stripes are narrower than a block — was filled in
-//! between corners that all saw it: 45% mean error against full cuts at 1 spp, 13% at
-//! 16 spp (96×54, 10⁴ VPLs).
+//! the per-node error budget may go without a ray (a sun through blinds casts shadows
+//! narrower than a block, between corners that all see it).
 //!
 //! Rules 1 and 4's ray-free case need all four corners compatible with `x`: visibility is
-//! interpolated between samples, never extrapolated from one side of a discontinuity.
-//! With fewer there is nothing to infer, and a cut built from the compatible corners' cuts
-//! is worse than the point's own lightcut on both counts: rule 2 makes it at least as fine
-//! as each corner's cut, and rule 3's limit is relative to the corners' estimates, which
-//! at a point in a shadow they do not share are far brighter than the point (in the 1 cm
-//! slot above the Cornell box's light panel, 100×: cut nodes of a 2% bound of the corners
-//! lose up to 40% of the point's light). So such a point gets an ordinary lightcut;
-//! measured on the Cornell box at 64², 10k VPLs, 16 spp: 3.5% fewer shadow rays, mean
-//! error against full cuts 0.47% → 0.34%, worst pixel 8% → 3%.
+//! interpolated between samples, never extrapolated from one side of a discontinuity. A
+//! point with fewer gets an ordinary lightcut, because a cut built from the compatible
+//! corners' cuts is at least as fine as each of them (rule 2) and refined against their
+//! estimates (rule 3), which at a point in a shadow they do not share are far brighter
+//! than the point.
 //!
-//! **The slot above the light panel** (the defect that kept the default reach at 3): a
-//! gather point on the ceiling seen past the panel's front edge lies in the 1 cm gap
-//! between the panel's back and the ceiling, shadowed from nearly every VPL, while the
-//! corners of its block, on the open ceiling and on the panel's face, see them all. The
-//! panel points in such a block passed [`compatible`] with the ceiling corners: every
-//! offset test there is relative to the distance, and 1 cm over the 0.4–1.2 m a 2–4 pixel
-//! block spans on the grazing ceiling at reach 4–8 is a sine of 0.01–0.025, inside any
-//! usable angle (sin 3° too). All four corners then saw each node visible and rule 4
-//! shaded the point without a ray, 10–80× too bright. [`compatible`] now also bounds the
-//! offsets off the *geometric* tangent planes by what the bend between them explains.
+//! [`compatible`] bounds the offsets off the *geometric* tangent planes by what the bend
+//! between them explains, so that a thin parallel layer (the Cornell box's light panel,
+//! 1 cm under the ceiling, seen at a grazing angle) is a depth step and not one surface.
+//! The measurements behind these rules and the defaults are in
+//! `docs/benchmarks/2026-12-24-reconstruct-defaults/`.
 //!
 //! Deviations from the paper, deliberate: the samples sit on block corners with
 //! subdivision driven by geometry (normals within 30°, the same glossy lobe, no depth
@@ -96,12 +85,9 @@ pub struct ReconstructSettings {
     /// pixels are compatible only within `reach · s · α · t` of each other (pixel angle
     /// `α`, camera distance `t`), so blocks on obliquely seen surfaces, whose corners lie
     /// far apart in the scene and can miss occluders between them (a light panel under a
-    /// ceiling seen at a grazing angle), are split. Ours, measured on the Cornell box at
-    /// 64², 10k VPLs, 16 spp (docs/benchmarks): 3 splits the grazing walls there (1.64× fewer
-    /// shadow rays than full cuts, 0.34% mean error against them, worst pixel 3%); 4 gives
-    /// 1.90× fewer at 0.40% (worst 3%); 8 reaches past them (2.6× fewer, 0.78%, but wall
-    /// blocks 2 m long miss the tall box's shadow: worst pixel 82%). The default stays 3
-    /// (it was set while the slot defect of the module documentation made reach ≥ 4 fail).
+    /// ceiling seen at a grazing angle), are split. Ours: 3, which splits the Cornell
+    /// box's grazing walls, where 8 reaches past the tall box's shadow
+    /// (`docs/benchmarks/2026-12-24-reconstruct-defaults/`).
     pub reach: f32,
 }
 
