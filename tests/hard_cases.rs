@@ -1,6 +1,8 @@
-//! Hard cases stay finite and terminate, through every solver and backend: empty scenes,
-//! no lights, black scenes, coincident lights, lights on the shaded surface, extreme
-//! intensities, degenerate triangles and extreme scene scales.
+//! Hard cases stay finite and terminate, through every method of the table (and Lightcuts
+//! with reconstruction cuts) on every backend, each image mean within the method's
+//! [`Method::tolerance`] of brute force's: empty scenes, no lights, black scenes,
+//! coincident lights, lights on the shaded surface, extreme intensities, degenerate
+//! triangles and extreme scene scales.
 
 use crate::common::*;
 use glam::Vec3;

@@ -1,5 +1,6 @@
-//! Lightcuts: light-tree invariants, convergence to brute force, accuracy at the default
-//! threshold, determinism.
+//! Lightcuts: light-tree invariants, convergence to brute force, accuracy at the paper's
+//! 2% threshold (the default, [`LightcutsSettings::default`], is tighter), small light
+//! sets summed exactly, determinism.
 
 use crate::common::*;
 use manylight::film::metrics;
@@ -175,7 +176,8 @@ fn render(
 }
 
 /// As the threshold goes to 0 the image converges to brute force on the same VPLs, and
-/// the default threshold stays within the paper's accuracy.
+/// at the paper's 2% threshold the mean relative error is under 3% with a third of brute
+/// force's shadow rays (the default, [`LightcutsSettings::default`], is tighter still).
 #[test]
 fn lightcuts_converges_to_brute_force() {
     let (scene, set) = cornell_lights(1_500, 4, 48);

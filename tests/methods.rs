@@ -1,7 +1,8 @@
-//! The method table: every method's settings survive a JSON round trip, flags of other
-//! methods are refused, and a new method plugs in through a table line alone (a toy one,
-//! defined here, reaches the command-line parser, the flag check, the renderer and the
-//! sweep without touching the library).
+//! The method table: every method parses no flags to its defaults (and its knob, contenders
+//! and tolerance are consistent), flags of other methods are refused, and a new method
+//! plugs in through a table line alone (a toy one, defined here, reaches the command-line
+//! parser, the flag check, the renderer, the sweep, the hard cases and the equal-time plan
+//! without touching the library).
 
 use crate::common::*;
 use clap::{Arg, Command};

@@ -42,8 +42,8 @@ impl CutArgs {
     }
 }
 
-/// The cut methods' knob: the relative error threshold, bracketing the papers' 2% by 4×
-/// both ways.
+/// The cut methods' knob: the relative error threshold, from 5× the papers' 2% down to a
+/// quarter of it (the default, [`crate::solver::lightcuts::DEFAULT_ERROR`], is finer).
 pub const ERROR_KNOB: super::Knob = super::Knob {
     name: "error",
     flags: &["error"],
