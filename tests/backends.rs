@@ -1,5 +1,5 @@
 //! Cross-checks of the backends (every fast path has a slow twin): Embree (every batch mode),
-//! the obvhs BVH and brute force agree on occlusion and closest hits of random non-grazing
+//! the obvhs BVH and the exhaustive backend agree on occlusion and closest hits of random non-grazing
 //! segments and rays; invalid rays never crash a backend and count as unoccluded misses.
 //!
 //! Self-contained (own RNG and scene generators) so it can become `mod backends;` of a single
@@ -184,7 +184,7 @@ fn hits_close(a: &Hit, b: &Hit) -> bool {
         && (a.prim != b.prim || ((a.u - b.u).abs() < 1e-3 && (a.v - b.v).abs() < 1e-3))
 }
 
-/// Asserts every backend matches brute force on occlusion and closest hit of `rays`.
+/// Asserts every backend matches the exhaustive one on occlusion and closest hit of `rays`.
 fn assert_agree(mesh: &Mesh, rays: &[Ray]) {
     let all = backends(mesh.geom());
     let (_, reference) = &all[0];

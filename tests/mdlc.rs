@@ -1,7 +1,7 @@
 //! Multidimensional Lightcuts: convergence to brute force as `--error` → 0 with
 //! anti-aliasing and depth of field, agreement with per-sample Lightcuts on identical VPLs
 //! and gather points at far fewer shadow rays, stats, and bit-identical images for 1 and
-//! 2 threads. (Every hard case and the part split also run mdlc: `hard_cases`, `tiles`.)
+//! 2 threads. (Every hard case and the part split also run mdlc: `hard_cases`, `parts`.)
 
 use crate::common::*;
 use crate::common::{manylight, scratch};

@@ -87,8 +87,8 @@ fn hits_close(a: &Option<Hit>, b: &Option<Hit>) -> bool {
 }
 
 /// Segments between random points at random shutter times: Embree (its own motion blur,
-/// every batch mode), obvhs (swept boxes) and brute force agree, and at fixed times every
-/// moving backend agrees with a *static* brute-force backend built on the geometry
+/// every batch mode), obvhs (swept boxes) and the exhaustive backend agree, and at fixed
+/// times every moving backend agrees with a *static* exhaustive backend built on the geometry
 /// interpolated at that time. Mismatches are counted; a handful per million (edges) is the
 /// static backends' record, so more than 2 in 2·10⁴ fails.
 #[test]

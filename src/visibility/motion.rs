@@ -4,7 +4,7 @@
 //! `s_k = k/(K−1)` of the shutter interval. A ray at time `s ∈ [0, 1]` sees every vertex
 //! linearly interpolated between the two steps around `s` — exactly the rule Embree 3
 //! applies to a geometry with `rtcSetGeometryTimeStepCount(K)` (Embree 3 API manual,
-//! "Motion Blur"), so the obvhs and brute-force backends and [`crate::scene::Scene`]'s
+//! "Motion Blur"), so the obvhs and exhaustive backends and [`crate::scene::Scene`]'s
 //! surface reconstruction use this same interpolation. Translations are exact with two
 //! steps; rotations are approximated by `K` steps (chords of the arc).
 
