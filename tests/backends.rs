@@ -1,6 +1,7 @@
 //! Cross-checks of the backends (every fast path has a slow twin): Embree (every batch mode),
-//! the obvhs BVH and the exhaustive backend agree on occlusion and closest hits of random non-grazing
-//! segments and rays; invalid rays never crash a backend and count as unoccluded misses.
+//! the obvhs BVH and the exhaustive backend agree on occlusion and closest hits of random
+//! non-grazing segments and rays; invalid rays never crash a backend and count as
+//! unoccluded misses.
 //!
 //! Self-contained (own RNG and scene generators) so it can become `mod backends;` of a single
 //! integration-test binary. The Embree cases need `cfg(embree)`, which the package build
