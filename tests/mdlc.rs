@@ -52,7 +52,8 @@ fn mdlc(error: f32, max_cut: u32) -> MdlcSettings {
 }
 
 /// As the threshold goes to 0 the image converges to brute force on the same VPLs and
-/// gather points (4 spp through a lens); the default threshold is already close.
+/// gather points (4 spp through a lens); at the paper's 2% threshold (the default,
+/// [`manylight::solver::mdlc::MdlcSettings::default`], is tighter) it is already within 4%.
 #[test]
 fn mdlc_converges_to_brute_force() {
     let (scene, vis, set) = dof_cornell(12, 300);
