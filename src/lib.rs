@@ -23,7 +23,7 @@
 //!    not at all.
 //!
 //! Around the pipeline: [`batch`] splits a render into parts that merge bit for bit (Slurm
-//! job arrays), [`sweep`] measures error against time, [`bench`] prints the benchmark
+//! job arrays), [`sweep`] measures error against time, [`mod@bench`] prints the benchmark
 //! tables, [`mod@reference`] is an independent path tracer, [`app`] and [`cli`] are the
 //! commands, and [`math`] and [`util`] serve every stage.
 //!

@@ -46,7 +46,7 @@ impl Region {
 /// Part `k` (0-based) of `n` of a `width × height` image: the row band
 /// `[k·h/n, (k+1)·h/n)` over the full width. Row bands (rather than square tiles) keep the
 /// partition trivial to check and balance well when `n` divides the height; with
-/// `n > height` some parts are empty, which [`parse_part`] refuses.
+/// `n > height` some parts are empty, which [`crate::batch::part::parse_part`] refuses.
 pub fn partition(width: usize, height: usize, k: usize, n: usize) -> Region {
     let n = n.max(1);
     Region {

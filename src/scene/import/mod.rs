@@ -1,17 +1,17 @@
-//! The back end the pbrt-v4 and Mitsuba importers share: the [`Importer`], which maps
+//! The back end the pbrt-v4 and Mitsuba importers share: the `Importer`, which maps
 //! pbrt-v4-style parameter lists ([`params`]) onto the renderer's scene.
 //!
 //! A front end reads its format and hands the importer what it found: materials and
-//! textures as pbrt-v4 material and texture parameters ([`materials`], [`textures`],
-//! [`images`], [`spectrum`]), lights as pbrt-v4 light parameters ([`lights`],
-//! [`envmap`]), the camera as a [`camera::CameraDesc`], shapes as triangle meshes with
-//! their transform ([`Shape`], [`shapes`]). [`Importer::finish`] then loads the PLY
-//! meshes, places every shape and fills the [`crate::scene::SceneParts`] ([`assemble`]).
+//! textures as pbrt-v4 material and texture parameters (`materials`, `textures`,
+//! `images`, [`spectrum`]), lights as pbrt-v4 light parameters (`lights`,
+//! `envmap`), the camera as a `camera::CameraDesc`, shapes as triangle meshes with
+//! their transform (`Shape`, `shapes`). `Importer::finish` then loads the PLY
+//! meshes, places every shape and fills the [`crate::scene::SceneParts`] (`assemble`).
 //!
 //! The contract: everything the importer accepts is checked where it is handed over, and
 //! a refusal names the file and line of the statement (an [`At`]); what cannot be
-//! represented exactly is a warning naming them ([`Importer::warn`], [`Importer::approx`]),
-//! and [`Importer::unknown_is_error`] decides whether a name or parameter the mapping does
+//! represented exactly is a warning naming them (`Importer::warn`, `Importer::approx`),
+//! and `Importer::unknown_is_error` decides whether a name or parameter the mapping does
 //! not know is an error (pbrt-v4's rule) or a warning. The front ends depend on this
 //! module; it depends on neither of them.
 

@@ -1,17 +1,17 @@
 //! Parameter lists, the currency between a scene format and the shared importer
-//! ([`super::Importer`]): typed, named values as pbrt-v4 writes them (`"float fov" 45`),
+//! (`super::Importer`): typed, named values as pbrt-v4 writes them (`"float fov" 45`),
 //! parsed from a pbrt file by its lexer or built by the Mitsuba importer from its
 //! properties.
 //!
 //! Every lookup marks a parameter used; what no lookup touched is reported as unknown by
-//! [`super::Importer::report_unused`] (pbrt-v4 refuses unused parameters).
+//! `super::Importer::report_unused` (pbrt-v4 refuses unused parameters).
 
 use std::cell::Cell;
 
 /// Most characters of user text quoted in a message.
 const EXCERPT_CHARS: usize = 40;
 
-/// `s` as a message may quote it: in double quotes, at most [`EXCERPT_CHARS`] characters
+/// `s` as a message may quote it: in double quotes, at most `EXCERPT_CHARS` characters
 /// (then `…`), with quotes, backslashes, control and bidirectional-formatting characters
 /// escaped, so that a message can neither copy a file it was given into a log nor
 /// rewrite the terminal it is printed on.

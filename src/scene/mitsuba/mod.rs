@@ -2,11 +2,11 @@
 //! documentation, mitsuba.readthedocs.io; the 0.6 spellings from the Mitsuba 0.6 manual).
 //! The XML is read by `roxmltree`; `<default>` values and `$name` substitution,
 //! `<include>` (relative to the including file), `id`/`<ref>` and `<alias>` are handled
-//! here, properties and transforms in [`props`], BSDFs and textures in [`bsdf`], shapes
-//! in [`shapes`], emitters, the sensor and the integrator in [`emitters`].
+//! here, properties and transforms in `props`, BSDFs and textures in `bsdf`, shapes
+//! in `shapes`, emitters, the sensor and the integrator in `emitters`.
 //!
 //! The scene is assembled by the pbrt importer's machinery
-//! ([`crate::scene::import::Importer`]): BSDFs become pbrt material parameters mapped onto
+//! (`crate::scene::import::Importer`): BSDFs become pbrt material parameters mapped onto
 //! the Lambert + Phong family with the same approximations and warnings, lights pbrt
 //! light parameters, shapes its placed shapes. What cannot be represented exactly is a
 //! warning naming the file and line; what would make the scene wrong if skipped (a missing

@@ -1,8 +1,8 @@
 //! The pbrt-v4 scene importer ("pbrt-v4 File Format" documentation, pbrt.org): the
 //! directives, the graphics state and its attribute stack, object instancing (flattened),
-//! named materials and textures; shapes become the scene's triangles ([`shapes`]),
-//! materials the Lambert + Phong family ([`crate::scene::import::materials`]), lights and
-//! the camera the scene's ([`options`], [`crate::scene::import::lights`]). PLY meshes load
+//! named materials and textures; shapes become the scene's triangles (`shapes`),
+//! materials the Lambert + Phong family (`crate::scene::import::materials`), lights and
+//! the camera the scene's (`options`, `crate::scene::import::lights`). PLY meshes load
 //! in parallel once the file is parsed.
 //!
 //! Whatever cannot be represented exactly is a warning with its file and line
@@ -13,10 +13,10 @@
 //! instances, undefined textures.
 //!
 //! The statements hand what they declare to the shared importer
-//! ([`crate::scene::import::Importer`]: material, texture and light mapping, shape
+//! (`crate::scene::import::Importer`: material, texture and light mapping, shape
 //! placement, camera set-up and the scene's assembly), which the Mitsuba importer uses
 //! too; what is pbrt's own (the directives, the attribute stack, named materials and
-//! media, object instancing) is the [`Parser`]'s.
+//! media, object instancing) is the `Parser`'s.
 
 mod checks;
 pub mod lexer;
