@@ -176,8 +176,8 @@ fn render(
 }
 
 /// As the threshold goes to 0 the image converges to brute force on the same VPLs, and
-/// at the paper's 2% threshold the mean relative error is under 3% with a third of brute
-/// force's shadow rays (the default, [`LightcutsSettings::default`], is tighter still).
+/// at the paper's 2% threshold the mean relative error is under 3% with fewer than a third
+/// of brute force's shadow rays (the default, [`LightcutsSettings::default`], is tighter).
 #[test]
 fn lightcuts_converges_to_brute_force() {
     let (scene, set) = cornell_lights(1_500, 4, 48);
