@@ -1,7 +1,7 @@
 //! Multidimensional Lightcuts: convergence to brute force as `--error` → 0 with
 //! anti-aliasing and depth of field, agreement with per-sample Lightcuts on identical VPLs
 //! and gather points at far fewer shadow rays, stats, and bit-identical images for 1 and
-//! 2 threads. (Every hard case and the part split also run mdlc: `hard_cases`, `tiles`.)
+//! 2 threads. (Every hard case and the part split also run mdlc: `hard_cases`, `parts`.)
 
 use crate::common::*;
 use crate::common::{manylight, scratch};
@@ -52,7 +52,8 @@ fn mdlc(error: f32, max_cut: u32) -> MdlcSettings {
 }
 
 /// As the threshold goes to 0 the image converges to brute force on the same VPLs and
-/// gather points (4 spp through a lens); the default threshold is already close.
+/// gather points (4 spp through a lens); at the paper's 2% threshold (the default,
+/// [`manylight::solver::mdlc::MdlcSettings::default`], is tighter) it is already within 4%.
 #[test]
 fn mdlc_converges_to_brute_force() {
     let (scene, vis, set) = dof_cornell(12, 300);
