@@ -324,9 +324,14 @@ pub struct SceneOverrideArgs {
     /// Image height (overrides `[camera] height`).
     #[arg(long)]
     pub height: Option<usize>,
-    /// Random seed for VPLs and camera jitter (overrides `[vpl] seed`).
+    /// Seed of the VPLs (overrides `[vpl] seed`), and of the render too unless
+    /// --render-seed or `[render] seed` gives that one.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Seed of the camera samples' jitter and the solvers' sampling, the VPLs kept
+    /// (overrides `[render] seed`; default: the VPL seed).
+    #[arg(long)]
+    pub render_seed: Option<u64>,
     /// A texture, include or environment image that a pbrt or Mitsuba scene names but
     /// that cannot be read is an error (exit 2), not a warning with a constant instead.
     #[arg(long)]
@@ -349,6 +354,7 @@ impl SceneOverrideArgs {
             vpls: self.vpls,
             bounces: self.bounces,
             seed: self.seed,
+            render_seed: self.render_seed,
             clamp: self.clamp,
             distribution: self.vpl_distribution,
             strict: self.strict,

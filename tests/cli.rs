@@ -838,3 +838,71 @@ fn messages_are_one_printable_line() {
         String::from_utf8_lossy(&res.stderr)
     );
 }
+
+/// The render seed moves the camera jitter and the solvers' sampling but not the VPLs;
+/// `[render] seed` and `--render-seed` are the same setting, and a bad value names its
+/// line.
+#[test]
+fn render_seed_varies_the_samples_and_keeps_the_vpls() {
+    let dir = scratch("render_seed");
+    cornell_obj(&dir);
+    let scene = |extra: &str| {
+        let text = format!(
+            "{CAMERA}[[mesh]]\nfile = \"CornellBox-Original.obj\"\n[vpl]\ncount = 300\n[render]\nspp = 2\n{extra}"
+        );
+        let name = format!("scene{}.toml", extra.len());
+        std::fs::write(dir.join(&name), text).expect("write");
+        dir.join(name)
+    };
+    let render = |scene: &std::path::Path, out: &str, extra: &[&str]| {
+        let stats = manylight()
+            .arg("render")
+            .arg(scene)
+            .args(["--method", "mrcs", "-q", "--stats", "-", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .run_ok();
+        let stats: serde_json::Value = serde_json::from_slice(&stats.stdout).expect("json");
+        let meta = manylight::film::read_exr_metadata(&dir.join(out)).expect("meta");
+        let vpl_hash = meta
+            .iter()
+            .find(|(k, _)| k == "manylight.vpl_hash")
+            .map(|(_, v)| v.clone())
+            .expect("vpl hash");
+        let film = manylight::film::read_exr(&dir.join(out)).expect("read");
+        (stats, vpl_hash, bits(&film))
+    };
+    let plain = scene("");
+    let (s0, v0, a) = render(&plain, "a.exr", &[]);
+    let (s1, v1, b) = render(&plain, "b.exr", &["--render-seed", "5"]);
+    assert_eq!(
+        (s0["seed"].as_u64(), s0["render_seed"].as_u64()),
+        (Some(1), Some(1))
+    );
+    assert_eq!(
+        (s1["seed"].as_u64(), s1["render_seed"].as_u64()),
+        (Some(1), Some(5))
+    );
+    assert_eq!(v0, v1, "the render seed changed the VPLs");
+    assert_ne!(a, b, "the render seed changed nothing");
+    let (s2, _, c) = render(&scene("seed = 5\n"), "c.exr", &[]);
+    assert_eq!(s2["render_seed"].as_u64(), Some(5));
+    assert_eq!(b, c, "[render] seed differs from --render-seed");
+    // --seed alone moves both.
+    let (s3, v3, _) = render(&plain, "d.exr", &["--seed", "7"]);
+    assert_eq!(
+        (s3["seed"].as_u64(), s3["render_seed"].as_u64()),
+        (Some(7), Some(7))
+    );
+    assert_ne!(v3, v0);
+    let res = manylight()
+        .arg("render")
+        .arg(scene("seed = -1\n"))
+        .arg("-o")
+        .arg(dir.join("e.exr"))
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(2), "{err}");
+    assert!(err.contains(":14:") && err.contains("render.seed"), "{err}");
+}

@@ -383,7 +383,8 @@ impl RenderJob<'_> {
                 "{:016x}",
                 crate::batch::prep::scene_hash(&self.scene)
             ))
-            .str(&format!("{:?} {:?}", self.part, cfg.target_error));
+            .str(&format!("{:?} {:?}", self.part, cfg.target_error))
+            .str(&format!("render seed {}", cfg.inputs.seed));
         // Only when asked for, so that parts made before the flag existed stay up to date.
         if !cfg.aovs.is_empty() {
             h = h.str(&format!("aovs {:?}", cfg.aovs));

@@ -162,6 +162,7 @@ pub fn run(a: &SweepArgs) -> Result<()> {
                 crate::util::provenance::escape_path(&a.scene),
             ),
             ("manylight.seed".to_string(), scene.vpl.seed.to_string()),
+            ("manylight.render_seed".to_string(), scene.seed.to_string()),
             ("manylight.vpls".to_string(), lights.len().to_string()),
             ("manylight.backend".to_string(), vis.name().to_string()),
         ]

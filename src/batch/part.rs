@@ -99,14 +99,16 @@ pub mod keys {
     pub const CONFIG: &str = "manylight.config_hash";
     pub const METHOD: &str = "manylight.method";
     pub const SEED: &str = "manylight.seed";
+    pub const RENDER_SEED: &str = "manylight.render_seed";
 }
 
 /// The names whose values must agree across the parts of one image (besides the full
 /// size and `N`, which [`merge`] checks with better messages).
 /// Checked in this order, so the message names the most specific difference (the scene
 /// hash covers the seed and the VPL options too).
-const MUST_AGREE: [&str; 5] = [
+const MUST_AGREE: [&str; 6] = [
     keys::SEED,
+    keys::RENDER_SEED,
     keys::METHOD,
     keys::VPL_HASH,
     keys::CONFIG,
@@ -114,8 +116,8 @@ const MUST_AGREE: [&str; 5] = [
 ];
 
 /// The input digests ([`crate::util::provenance::INPUTS_KEY`]) are compared before
-/// `MUST_AGREE[INPUTS_AFTER]`: after the seed and the method.
-const INPUTS_AFTER: usize = 2;
+/// `MUST_AGREE[INPUTS_AFTER]`: after the seeds and the method.
+const INPUTS_AFTER: usize = 3;
 
 /// Metadata that changes from part to part (or run to run) and is left out of the merged
 /// image's header.

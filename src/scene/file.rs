@@ -69,6 +69,7 @@ pub struct RenderDesc {
     #[serde(default = "default_spp")]
     pub spp: Spanned<i64>,
     pub method: Option<Spanned<String>>,
+    pub seed: Option<Spanned<i64>>,
 }
 
 impl Default for RenderDesc {
@@ -76,6 +77,7 @@ impl Default for RenderDesc {
         RenderDesc {
             spp: default_spp(),
             method: None,
+            seed: None,
         }
     }
 }

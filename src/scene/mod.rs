@@ -198,6 +198,8 @@ pub struct Overrides {
     pub vpls: Option<usize>,
     pub bounces: Option<u32>,
     pub seed: Option<u64>,
+    /// The render seed ([`Scene::seed`]), overriding `[render] seed`.
+    pub render_seed: Option<u64>,
     pub clamp: Option<f32>,
     pub distribution: Option<VplDistribution>,
     /// Files a pbrt or Mitsuba scene names but that cannot be read (textures, includes,
@@ -254,6 +256,11 @@ pub struct Scene {
     memory: crate::util::memory::Estimate,
     /// Camera samples per pixel: `--spp`, else `[render] spp`, else 1.
     pub spp: usize,
+    /// The render seed: the camera samples' jitter and the solvers' sampling (matrix
+    /// rows, slices, importance records, stochastic cuts, the target-error pilot). The
+    /// VPLs and the trees built over them follow `[vpl] seed` ([`VplSettings::seed`]).
+    /// `--render-seed`, else `[render] seed`, else the VPL seed.
+    pub seed: u64,
     /// `[render] method` with its line, when the file names one (the command resolves
     /// the name: the scene knows nothing of methods).
     pub method: Option<(String, usize)>,

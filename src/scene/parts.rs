@@ -25,6 +25,8 @@ pub struct SceneParts {
     pub vpl: VplSettings,
     /// Camera samples per pixel.
     pub spp: usize,
+    /// The render seed (`[render] seed`, [`Scene::seed`]); `None` = the VPL seed.
+    pub seed: Option<u64>,
     /// `[render] method` with its line.
     pub method: Option<(String, usize)>,
     pub warnings: Vec<String>,
@@ -48,6 +50,7 @@ impl SceneParts {
             motion: None,
             vpl,
             spp: 1,
+            seed: None,
             method: None,
             warnings: Vec::new(),
             inputs: Vec::new(),
@@ -153,6 +156,7 @@ impl Scene {
             motion,
             vpl,
             spp,
+            seed,
             method,
             warnings,
             inputs,
@@ -170,6 +174,7 @@ impl Scene {
                 ),
             ),
         );
+        let seed = seed.unwrap_or(vpl.seed);
         Scene {
             memory,
             inputs: std::iter::once(path.clone())
@@ -195,6 +200,7 @@ impl Scene {
             medium,
             motion,
             mesh_files: data.mesh_files,
+            seed,
             spp,
             method,
             warnings,

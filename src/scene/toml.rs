@@ -204,6 +204,13 @@ impl Scene {
             (&desc.render.spp, "render.spp"),
             1..=MAX_SPP,
         )? as usize;
+        let render_seed = match (ov.render_seed, desc.render.seed.as_ref()) {
+            (Some(s), _) => Some(s),
+            (None, None) => None,
+            (None, Some(s)) => Some(u64::try_from(*s.get_ref()).map_err(|_| {
+                check.error(s, format!("render.seed must be >= 0, got {}", s.get_ref()))
+            })?),
+        };
         let method = desc
             .render
             .method
@@ -705,6 +712,7 @@ impl Scene {
             medium,
             motion: scene_motion,
             spp,
+            seed: render_seed,
             method,
             warnings,
             inputs: env_file.into_iter().collect(),

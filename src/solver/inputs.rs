@@ -49,7 +49,7 @@ pub struct Prepare {
     pub spp: usize,
     pub vpls: VplSource,
     /// Seeds the camera samples and the solvers' sampling (the VPLs are seeded by
-    /// `[vpl] seed`). [`Prepare::new`] takes the scene's seed.
+    /// `[vpl] seed`). [`Prepare::new`] takes the scene's render seed ([`Scene::seed`]).
     pub seed: u64,
     /// How the spot lights' direct light is summed; `None` = each method's default
     /// ([`Settings::default_spot`]).
@@ -71,7 +71,7 @@ impl Prepare {
         Prepare {
             spp: scene.spp,
             vpls: VplSource::Generate,
-            seed: scene.vpl.seed,
+            seed: scene.seed,
             spot: None,
             region: None,
             methods: Vec::new(),

@@ -214,6 +214,7 @@ impl Importer {
         };
         let lights = std::mem::take(&mut self.lights);
         let mut parts = SceneParts {
+            seed: ov.render_seed,
             point_lights: lights.point,
             spot_lights: lights.spot,
             directional: lights.directional,

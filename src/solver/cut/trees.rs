@@ -17,8 +17,9 @@ use std::time::Instant;
 pub(crate) fn magnitude(c: Rgb) -> f32 {
     c.x + c.y + c.z
 }
-/// The frame's light trees — prepared beforehand (`prepare --light-tree`) or built now —
-/// and the seconds the build took (0 when prepared). Shared by Lightcuts and MDLC.
+/// The frame's light trees — prepared beforehand (`prepare --light-tree`) or built now,
+/// seeded like the VPLs (`[vpl] seed`) so that both are the same trees — and the seconds
+/// the build took (0 when prepared). Shared by Lightcuts and MDLC.
 pub(crate) fn frame_trees<'a>(frame: &Frame<'a>) -> (Cow<'a, LightTrees>, f64) {
     let t0 = Instant::now();
     let trees = match frame.light_trees {
@@ -26,7 +27,7 @@ pub(crate) fn frame_trees<'a>(frame: &Frame<'a>) -> (Cow<'a, LightTrees>, f64) {
         None => Cow::Owned(LightTrees::build(
             frame.lights,
             frame.scene.diagonal(),
-            frame.seed,
+            frame.scene.vpl.seed,
         )),
     };
     (trees, t0.elapsed().as_secs_f64())

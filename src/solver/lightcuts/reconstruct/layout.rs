@@ -324,7 +324,7 @@ pub(super) fn layout(
                 let ray = cam.ray(x as f32, y as f32);
                 let index = u64::from(y) * vw as u64 + u64::from(x);
                 let mut rng = crate::math::keyed_rng(
-                    frame.scene.vpl.seed,
+                    frame.seed,
                     crate::math::domain::SPECULAR,
                     u64::MAX - index,
                 );
