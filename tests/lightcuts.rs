@@ -202,7 +202,7 @@ fn lightcuts_converges_to_brute_force() {
         if error == 0.02 {
             assert!(
                 m.mean_rel_error < 0.03,
-                "default threshold: mean rel error {}",
+                "the paper's 2% threshold: mean rel error {}",
                 m.mean_rel_error
             );
             assert!(

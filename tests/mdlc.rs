@@ -69,7 +69,7 @@ fn mdlc_converges_to_brute_force() {
         );
         errors.push(m.mean_rel_error);
     }
-    assert!(errors[0] < 0.04, "default threshold: {errors:?}");
+    assert!(errors[0] < 0.04, "the paper's 2% threshold: {errors:?}");
     assert!(errors[1] < errors[0] && errors[2] < errors[1], "{errors:?}");
     assert!(
         errors[2] < 1e-4,

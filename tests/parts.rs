@@ -36,7 +36,7 @@ fn small_settings(method: &'static Method) -> Box<dyn Settings> {
 }
 
 #[test]
-fn merged_tiles_equal_the_single_render_for_every_solver() {
+fn merged_parts_equal_the_single_render_for_every_solver() {
     let ov = Overrides {
         width: Some(23),
         height: Some(19),
@@ -103,7 +103,7 @@ fn merged_tiles_equal_the_single_render_for_every_solver() {
 /// The command line end to end: prepare, three parts with --load-prep, merge, diff --exact
 /// against a single render; then the refusals (exit 2, one line, no output).
 #[test]
-fn cli_tiles_prepare_merge_and_refusals() {
+fn cli_parts_prepare_merge_and_refusals() {
     let d = scratch("tiles_cli");
     let scene = repo().join("scenes/cornell_mcguire/scene.toml");
     let scene = scene.to_str().expect("utf-8 path");

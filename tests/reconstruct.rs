@@ -119,7 +119,7 @@ fn reconstruction_is_close_to_full_cuts_and_brute_force_with_fewer_rays() {
 /// Bit-identical for 1 and 2 threads, for the default Lightcuts block size and 5 and for merged
 /// `--part` parts (the samples do not depend on how the image is split).
 #[test]
-fn reconstruction_is_deterministic_across_threads_tiles_and_parts() {
+fn reconstruction_is_deterministic_across_threads_and_parts() {
     let p = setup(23, 500);
     let s = at_spp(&p, 4);
     let mut settings = recon_settings(Some(ReconstructSettings {

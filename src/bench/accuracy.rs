@@ -217,23 +217,9 @@ pub fn section(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::film::{metrics, Film};
 
     fn r(method: &'static crate::solver::Method, t: f64, e: f64) -> RunResult {
-        let f = Film::new(1, 1);
-        let mut m = metrics::diff(&f, &f).unwrap();
-        m.mean_rel_error = e;
-        RunResult {
-            method,
-            parameter_name: "x",
-            value: None,
-            time_s: t,
-            shadow_rays: 0,
-            light_evals: 0,
-            vpls: 0,
-            metrics: m,
-            pareto: false,
-        }
+        crate::sweep::test_result(method, t, e, None)
     }
 
     #[test]

@@ -424,6 +424,31 @@ pub fn time_at_error(
     })
 }
 
+/// A result of `method` at `t` seconds and mean relative error `e` (every other metric
+/// that of identical images), for tests of what reads results.
+#[cfg(test)]
+pub(crate) fn test_result(
+    method: &'static Method,
+    t: f64,
+    e: f64,
+    value: Option<f64>,
+) -> RunResult {
+    let f = Film::new(1, 1);
+    let mut m = metrics::diff(&f, &f).expect("same size");
+    m.mean_rel_error = e;
+    RunResult {
+        method,
+        parameter_name: "x",
+        value,
+        time_s: t,
+        shadow_rays: 0,
+        light_evals: 0,
+        vpls: 0,
+        metrics: m,
+        pareto: false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -433,20 +458,7 @@ mod tests {
     use glam::Vec3;
 
     fn result(method: &'static Method, t: f64, e: f64) -> RunResult {
-        let f = Film::new(1, 1);
-        let mut m = metrics::diff(&f, &f).unwrap();
-        m.mean_rel_error = e;
-        RunResult {
-            method,
-            parameter_name: "x",
-            value: Some(e),
-            time_s: t,
-            shadow_rays: 0,
-            light_evals: 0,
-            vpls: 0,
-            metrics: m,
-            pareto: false,
-        }
+        test_result(method, t, e, Some(e))
     }
 
     #[test]
