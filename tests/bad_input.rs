@@ -493,7 +493,7 @@ fn pbrt_image_textures_are_bounded_after_scale_at_load() {
         )
     };
     let good = [0.5f32; 3];
-    let pfm = crate::mitsuba::pfm_bytes;
+    let pfm = crate::mitsuba::checks::pfm_bytes;
     std::fs::write(dir.join("ok.pfm"), pfm(2, &[good; 4])).expect("pfm");
     std::fs::write(dir.join("big.pfm"), pfm(2, &[good, good, [1e30; 3], good])).expect("pfm");
     std::fs::write(dir.join("inf.pfm"), pfm(1, &[[f32::INFINITY, 0.0, 0.0]])).expect("pfm");
