@@ -155,9 +155,10 @@ pub(super) fn fix_prep(b: &mut [u8], original: &[u8]) {
     b[vpl_end + 8..vpl_end + 16].copy_from_slice(&hash.to_le_bytes());
 }
 
-#[test]
-pub(super) fn prep_file_mutations() {
-    let dir = scene_dir("mutation_prep");
+/// A scene directory `name` with [`light_set`] saved as a preparation with its light trees
+/// (`p.prep`): the directory, the scene, the set and the file.
+pub(super) fn saved_prep(name: &str) -> (PathBuf, Scene, LightSet, PathBuf) {
+    let dir = scene_dir(name);
     let scene_path = dir.join("scene.toml");
     std::fs::write(&scene_path, OBJ_SCENE).expect("scene");
     let scene = Scene::load(&scene_path, &Overrides::default()).expect("scene");
@@ -165,6 +166,12 @@ pub(super) fn prep_file_mutations() {
     let trees = manylight::batch::prep::build_trees(&scene, &set);
     let path = dir.join("p.prep");
     manylight::batch::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
+    (dir, scene, set, path)
+}
+
+#[test]
+pub(super) fn prep_file_mutations() {
+    let (dir, scene, set, path) = saved_prep("mutation_prep");
     let with_trees = std::fs::read(&path).expect("read");
     manylight::batch::prep::save(&path, &scene, &set, None).expect("save");
     let without = std::fs::read(&path).expect("read");

@@ -1,6 +1,6 @@
 //! Regression cases: the smallest form of each input the fuzzing found mishandled.
 
-use super::files::{env_scene, film as test_film, fix_prep, light_set, part_meta};
+use super::files::{env_scene, film as test_film, fix_prep, part_meta, saved_prep};
 use super::scenes::{scene_dir, OBJ, OBJ_SCENE};
 use super::*;
 
@@ -101,14 +101,7 @@ pub(super) fn environment_map_overflowing_its_scale_is_refused() {
 /// was accepted and handed to Lightcuts.
 #[test]
 pub(super) fn prep_with_non_finite_tree_node_is_refused() {
-    let dir = scene_dir("mutation_prep_regression");
-    let scene_path = dir.join("scene.toml");
-    std::fs::write(&scene_path, OBJ_SCENE).expect("scene");
-    let scene = Scene::load(&scene_path, &Overrides::default()).expect("scene");
-    let set = light_set();
-    let trees = manylight::batch::prep::build_trees(&scene, &set);
-    let path = dir.join("p.prep");
-    manylight::batch::prep::save(&path, &scene, &set, Some(&trees)).expect("save");
+    let (_, scene, _, path) = saved_prep("mutation_prep_regression");
     let mut b = std::fs::read(&path).expect("read");
     let original = b.clone();
     // The first omni node's intensity (floats 10..13 of the node after two u64 headers).
