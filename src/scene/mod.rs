@@ -1,4 +1,4 @@
-//! The immutable scene: triangles, materials, emitters, camera and VPL settings.
+//! The scene: triangles, materials, emitters, lights of every kind, camera and VPL settings.
 //!
 //! Loaded from a TOML scene file ([`mod@file`]) that references OBJ/MTL meshes ([`obj`]),
 //! or from a pbrt-v4 scene with PLY meshes ([`pbrt`], [`ply`]) or a Mitsuba 3/0.6 scene
