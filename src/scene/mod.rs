@@ -12,6 +12,7 @@ pub mod file;
 pub mod import;
 pub mod material;
 pub mod medium;
+pub mod microfacet;
 pub mod mitsuba;
 pub mod motion;
 pub mod obj;
